@@ -177,10 +177,11 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     if proc.returncode != 0 or "ERROR" in text:
         raise RuntimeError(f"LIGGGHTS failed in {work}:\n" + "\n".join(text.strip().splitlines()[-8:]))
     loops = re.findall(r"Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", text)
-    inserted = re.findall(r"a total of (\d+) particle templates", text)
+    # the deck's own check line (dem_core.export: fix insert's count after the insertion run)
+    placed = re.findall(r"seedcal: inserted (\S+) of (\d+) particles", text)
+    inserted = int(float(placed[-1][0])) if placed else None
     res = {"ranks": ranks, "wall_s": wall, "atoms": int(loops[-1][3]), "folder": work, "case": case,
-           "phases": exp.phases,
-           "inserted": int(inserted[-1]) if inserted else None}
+           "phases": exp.phases, "inserted": inserted, "same_count": inserted == case.n_particles}
     if not dump:
         timed = loops[-2]     # the run after the spin-up (the deck's last run is one frame)
         assert int(timed[2]) == steps, timed
@@ -326,7 +327,9 @@ def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedca
         shutil.rmtree(lig["folder"], ignore_errors=True)
     out["liggghts"] = {"angle_mean_deg": la.series.angle_mean_deg, "angle_deg": la.angle_deg,
                        "sem": la.series.angle_sem_deg, "regime": la.regime.regime, "n_spheres": lig["atoms"],
-                       "wall_s": lig["wall_s"], "frames": len(frames)}
+                       "wall_s": lig["wall_s"], "frames": len(frames),
+                       "note": "" if lig["same_count"] else f"NOT THE SAME CASE: inserted {lig['inserted']} of "
+                                                            f"{case.n_particles}"}
     return out
 
 
@@ -370,7 +373,8 @@ def main(argv=None):
             cpu = (f"; per CPU second {res['sphere_steps_per_cpu_s']:.4g}" if "sphere_steps_per_cpu_s" in res else "")
             print(f"{name:4s} {'LIGGGHTS':8s} {r:5d} {'mpi':9s} {res['atoms']:7d} {1e6 * res['case'].dt_s:8.3f} "
                   f"{res['sphere_steps_per_s']:14.4g} {'':>16s}  (load {os.getloadavg()[0]:.1f}{cpu}; inserted "
-                  f"{res['inserted']} of {res['case'].n_particles}; {res['wall_s']:.0f} s in all)", flush=True)
+                  f"{res['inserted']} of {res['case'].n_particles}{'' if res['same_count'] else ': NOT THE SAME CASE'}; "
+                  f"{res['wall_s']:.0f} s in all)", flush=True)
             shutil.rmtree(res["folder"], ignore_errors=True)
         for layer in args.layers:
             s = run_seedcal(cfg, args.steps, layer, threads=args.ranks)
@@ -400,7 +404,7 @@ def main(argv=None):
                 sem = "n/a" if d["sem"] is None else f"{d['sem']:.2f}"
                 print(f"{name:4s} {code:8s} steady mean {d['angle_mean_deg']:6.2f} deg (s.e. {sem}), reported "
                       f"{d['angle_deg']:6.2f} deg, {d['regime']}, {d['n_spheres']} spheres, {d['frames']} frames, "
-                      f"{d['wall_s']:.0f} s", flush=True)
+                      f"{d['wall_s']:.0f} s {d.get('note', '')}", flush=True)
             if len(a) == 2:
                 print(f"{name:4s} difference seedcal - LIGGGHTS: "
                       f"{a['seedcal']['angle_mean_deg'] - a['liggghts']['angle_mean_deg']:+.2f} deg (steady means)")

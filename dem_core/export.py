@@ -611,7 +611,12 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     g_ = float(np.linalg.norm(cfg["engine.gravity_m_s2"])) or 9.81
     every = max(1, int(math.ceil(math.sqrt(2 * (yt - yb + 2 * rb) / g_) / case.dt_s)))
     waves = int(math.ceil(case.n_particles / per_wave))
-    ins_steps = 1 if waves == 1 else waves * every   # one wave: nothing to wait for
+    # a wave may place fewer than asked (no room found in ntry_mc tries: 472 of 583 seeds in one
+    # 2-rank run); fix insert then goes on inserting every `every` steps until the whole count is
+    # in (LIGGGHTS' FixInsert::pre_exchange), so the insertion run allows spare waves; it stops
+    # inserting once the count is reached and the rest of the run is settling
+    spare = max(2, int(math.ceil(0.5 * waves)))
+    ins_steps = (waves + spare) * every
     settle_steps = int(math.ceil(settle_s / case.dt_s))
     fill_steps = max(st["fill"], ins_steps + settle_steps)
     omega = abs(drum.omega)
@@ -681,7 +686,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     w(f"fix pdd1 all particledistribution/discrete/numberbased {seeds[-2]} {len(tpls)} {' '.join(pnames)}")
     w(f"region ins block {_f(-half_x)} {_f(half_x)} {_f(yb)} {_f(yt)} {_f(box_z[0])} {_f(box_z[1])} units box")
     orient = " orientation random" if multi else ""
-    w(f"# {case.n_particles} particles in {waves} wave(s) of {per_wave}, one every {every} steps")
+    w(f"# {case.n_particles} particles in {waves} wave(s) of {per_wave}, one every {every} steps "
+      f"({spare} spare waves in case some fall short)")
     w(f"fix ins all insert/rate/region seed {seeds[-1]} distributiontemplate pdd1 nparticles {case.n_particles} "
       f"particlerate {_f(per_wave / (every * case.dt_s))} insert_every {every} overlapcheck yes all_in yes "
       f"vel constant 0. 0. 0.{orient} region ins ntry_mc 100000")
@@ -691,6 +697,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     w("thermo_modify lost ignore norm no flush yes")   # flushed: progress visible while it runs
     w(f"# fill: insertion ({ins_steps} steps), then settling with the drum at rest (to step {fill_steps})")
     w(f"run {ins_steps}")
+    w("variable placed equal f_ins[1]")   # the count fix insert placed (its global vector)
+    w(f'print "seedcal: inserted ${{placed}} of {case.n_particles} particles"')
     w("unfix ins")
     if fill_steps > ins_steps:
         w(f"run {fill_steps - ins_steps}")
@@ -727,7 +735,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         notes.append("drum.periodic: a periodic boundary in z (boundary f f p)")
     notes += [f"the wall is a {n_seg}-gon of {axial} ring(s): largest gap to the cylinder {sag * 1e6:.3g} um "
              f"({100 * sag / r_min:.2g} % of the smallest sphere radius)",
-             f"LIGGGHTS fills for {fill_steps} steps ({_f(fill_steps * case.dt_s)} s: {waves} insertion wave(s) and "
+             f"LIGGGHTS fills for {fill_steps} steps ({_f(fill_steps * case.dt_s)} s: {waves} insertion wave(s), "
+             f"{spare} spare ones, and "
              f">= {settle_s:g} s of settling), seedcal for {st['fill']} (its random insertion places the whole count at once); "
              f"both count the angle series' time from the start of turning"]
     phases = {"fill": fill_steps, "spin_up": st["spin_up"], "timing": int(timing_steps),
@@ -862,7 +871,6 @@ def write_yade(case: DrumCase, out_dir, *, segments=None) -> ExportResult:
     spin-up. Not the same model (the script and `notes` say so): no rolling friction; periodic
     slices are refused."""
     from dem_core.filling import insert_bodies
-    from dem_core.materials import beta_from_restitution  # noqa: F401  (the same beta as seedcal's)
     if case.drum.periodic:
         raise InputError("drum.periodic: the Yade export has no periodic slice (set drum.periodic = false)")
     out = _prepare(out_dir)

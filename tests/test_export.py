@@ -159,6 +159,7 @@ def test_liggghts_runs_the_smoke_seeds(tmp_path):
     text = _run_liggghts(tmp_path)
     # LIGGGHTS inserted every seed as a 4-sphere clump: 60 bodies, 240 atoms
     assert "a total of 60 particle templates" in text
+    assert "seedcal: inserted 60 of 60 particles" in text    # the deck's own check line, from f_ins[1]
     assert re.search(r"Loop time of \S+ on 1 procs for \d+ steps with 240 atoms", text)
     # the materials it read: E = 2 G (1 + nu) of the seed (G 1 MPa, nu 0.35) and of 304 (79 GPa, 0.3)
     log = (tmp_path / "log.drum").read_text()
