@@ -21,6 +21,7 @@ Examples::
     .venv/bin/python benchmarks/bench_presets.py --presets quick reference --seeds 1 2 3 --json out.json
     .venv/bin/python benchmarks/bench_presets.py --presets smoke --trend friction --seeds 1 2 3
     .venv/bin/python benchmarks/bench_presets.py --presets smoke --set particles.shape=sphere ...
+    .venv/bin/python benchmarks/bench_presets.py --offsets benchmarks/results/*_baseline.json
 
 Not part of the test run: a `reference` run takes hours of CPU on 2 cores.
 """
@@ -135,6 +136,83 @@ def summarise(rows, label):
     return m, se
 
 
+def minus_reference(presets):
+    """Add each preset's difference from `reference` (and its SE, where both have one) to
+    `presets` ({name: {"angle_deg", "se_deg", ...}}) and print them."""
+    ref = presets.get("reference")
+    if ref is None:
+        return
+    print("difference from reference (preset - reference):")
+    for name, v in presets.items():
+        if name == "reference":
+            continue
+        se = math.hypot(v["se_deg"], ref["se_deg"]) if v["se_deg"] is not None and ref["se_deg"] is not None else None
+        v["minus_reference_deg"] = v["angle_deg"] - ref["angle_deg"]
+        v["minus_reference_se_deg"] = se
+        print(f"  {name}: {v['minus_reference_deg']:+.2f} deg (SE "
+              f"{'n/a: ' + ('one packing' if ref['se_deg'] is None else 'one packing of ' + name) if se is None else f'{se:.2f}'})")
+
+
+def committed_runs(paths):
+    """The baseline runs in result files (``bench_presets.py --json`` or ``seedcal simulate
+    --json``), each checked against the preset as it is now: a run whose config hash differs
+    from ``load_config(preset, seed=seed)``'s (a --set, or the preset changed since) is set aside.
+    Returns (current runs, [(file, preset, seed, why) set aside])."""
+    import json
+    from dem_core.presets import load_config
+    kept, aside = [], []
+    for path in paths:
+        with open(path) as fh:
+            d = json.load(fh)
+        if "runs" in d:
+            runs = d["runs"]
+        else:   # one `seedcal simulate --json`
+            prm = d["params"]
+            runs = [{"preset": prm["preset"], "seed": prm["provenance"]["seed"], "sets": [],
+                     "config_hash": prm["config_hash"], "seedcal_version": prm["provenance"]["seedcal_version"],
+                     **{k: d[k] for k in ("angle_deg", "angle_mean_deg", "angle_sem_deg", "regime", "n_particles",
+                                          "n_spheres", "wall_s", "sphere_steps_per_s")},
+                     "bed_rotation": d["regime_detail"].get("bed_rotation")}]
+        for r in runs:
+            now = load_config(r["preset"], seed=r["seed"]).config_hash()
+            if r.get("sets") or r["config_hash"] != now:
+                aside.append((str(path), r["preset"], r["seed"],
+                              f"settings {r['sets']}" if r.get("sets") else
+                              f"config {r['config_hash']} is not the preset's now ({now})"))
+            else:
+                kept.append(dict(r, file=str(path)))
+    return kept, aside
+
+
+def offsets_table(paths):
+    """The docs' table: each preset's baseline angle over its committed packings and its
+    distance from `reference`, from result files only (nothing is run)."""
+    runs, aside = committed_runs(paths)
+    presets = {}
+    for name in sorted({r["preset"] for r in runs}, key=lambda n: (n != "reference", n)):
+        rows = sorted((r for r in runs if r["preset"] == name), key=lambda r: r["seed"])
+        m, se = mean_se([r["angle_deg"] for r in rows])
+        presets[name] = {"angle_deg": m, "se_deg": se, "seeds": [r["seed"] for r in rows],
+                         "angles_deg": [r["angle_deg"] for r in rows], "regimes": [r["regime"] for r in rows],
+                         "files": sorted({r["file"] for r in rows})}
+    minus_reference(presets)
+    print("\n| preset | packing seeds | angle_deg per packing | mean (SE over packings) | regimes | minus reference |")
+    print("|---|---|---|---|---|---|")
+    for name, v in presets.items():
+        se = "one packing" if v["se_deg"] is None else f"{v['se_deg']:.2f}"
+        if name == "reference":
+            off = "-"
+        else:
+            ose = v.get("minus_reference_se_deg")
+            off = (f"{v['minus_reference_deg']:+.2f}" + (f" +- {ose:.2f}" if ose is not None else "")
+                   if "minus_reference_deg" in v else "no reference run")
+        print(f"| {name} | {', '.join(map(str, v['seeds']))} | {', '.join(f'{a:.2f}' for a in v['angles_deg'])} | "
+              f"{v['angle_deg']:.2f} ({se}) | {', '.join(sorted(set(v['regimes'])))} | {off} |")
+    for f, name, seed, why in aside:
+        print(f"set aside: {f}: {name} seed {seed}: {why}")
+    return presets, aside
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--presets", nargs="+", default=["smoke"], help="presets to run (default smoke)")
@@ -147,7 +225,12 @@ def main(argv=None):
                    help="only estimate each preset's size and sphere-steps from its set-up (no steps run)")
     p.add_argument("--json", metavar="FILE", help="write every run and summary as strict JSON")
     p.add_argument("--out", metavar="DIR", help="keep each run's outputs in DIR/<preset>-<seed>")
+    p.add_argument("--offsets", nargs="+", metavar="JSON",
+                   help="run nothing: the table of each preset's distance from reference, from these result files")
     args = p.parse_args(argv)
+    if args.offsets:
+        offsets_table(args.offsets)
+        return
 
     print("command: " + " ".join([Path(sys.executable).name, *sys.argv]))
     print("machine: " + machine())
@@ -171,18 +254,7 @@ def main(argv=None):
             m, se = summarise(rows, preset)
             report["presets"][preset] = {"angle_deg": m, "se_deg": se,
                                          "regimes": sorted({r["regime"] for r in rows})}
-        ref = report["presets"].get("reference")
-        if ref is not None:
-            print("difference from reference (preset - reference):")
-            for name, v in report["presets"].items():
-                if name == "reference":
-                    continue
-                se = (math.hypot(v["se_deg"], ref["se_deg"])
-                      if v["se_deg"] is not None and ref["se_deg"] is not None else None)
-                v["minus_reference_deg"] = v["angle_deg"] - ref["angle_deg"]
-                v["minus_reference_se_deg"] = se
-                print(f"  {name}: {v['angle_deg'] - ref['angle_deg']:+.2f} deg (SE "
-                      f"{'n/a' if se is None else f'{se:.2f}'})")
+        minus_reference(report["presets"])
     for trend in args.trend:
         key, low, high, expect = TRENDS[trend]
         preset = args.presets[0]
