@@ -77,8 +77,9 @@ class DrumEvaluator:
         self.description = (f"seedcal's DEM drum, preset {self.preset}"
                             + (f" with {self.config_file}" if self.config_file else "")
                             + (f": {base['description']}" if base.get("description") else ""))
-        self.offset_vs_reference_deg = None  # not measured here (issue 5's preset table)
-        self.fidelity = {"kind": "dem", "preset": self.preset, "offset_vs_reference_deg": None,
+        self.offset_vs_reference_deg, offset_detail = _offset(self.preset, self.settings or self.config_file)
+        self.fidelity = {"kind": "dem", "preset": self.preset, "offset_vs_reference_deg": self.offset_vs_reference_deg,
+                         "offset_detail": offset_detail,
                          "statement": f"Parameters calibrated on the {self.preset} preset belong to that model "
                                       f"({base.get('simplifies') or 'see its description'}); they are not the "
                                       f"physical seed's parameters unless the preset reproduces the reference drum."}
@@ -123,3 +124,28 @@ def make_dem_evaluator(arg: str, options: dict) -> DrumEvaluator:
     if options:
         raise InputError(f"--evaluator dem: unknown option {next(iter(options))!r} (preset, config, drum.KEY)")
     return DrumEvaluator(preset, config, settings=settings)
+
+
+def _offset(preset, changed) -> tuple:
+    """(the preset's measured offset from `reference` [deg] or None, a sentence saying what it
+    is): dem_core/preset_offsets.json through `dem_core.presets.measured_offset`, which is
+    None once either preset has changed since the measurement. Measured at the study's baseline
+    with the preset's own settings, so not claimed for a drum changed by settings or a file."""
+    from dem_core.presets import measured_offset
+    if preset == "reference":
+        return 0.0, "the reference preset is the yardstick itself"
+    if changed:
+        return None, (f"not known for these settings: the offset of {preset} from reference was measured only at the "
+                      f"preset's own settings")
+    rec = measured_offset(preset)
+    if rec is None:
+        return None, f"not known: no current measurement of {preset} against reference (dem_core/preset_offsets.json)"
+    se = rec.get("minus_reference_se_deg")
+    ref = rec["reference"]
+    return rec["minus_reference_deg"], (
+        f"{preset} - reference at the study's baseline: {rec['minus_reference_deg']:+.2f} deg"
+        + (f" (SE {se:.2f})" if se is not None else " (no SE: reference has one packing)")
+        + f"; {preset}: {len(rec['seeds'])} packing(s), {', '.join(sorted(set(rec['regimes'])))}; reference: "
+        f"{len(ref['seeds'])} packing(s), {', '.join(sorted(set(ref['regimes'])))}; measured "
+        f"{rec['measured'].get('date', '?')} ({rec['measured'].get('command', '')})")
+

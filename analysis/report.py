@@ -246,7 +246,8 @@ def _shared_bodies(r, plots) -> dict:
         f"<p><b>Kind:</b> {_e(fid.get('kind'))}; <b>preset:</b> {_e(fid.get('preset') or 'none')}; "
         f"<b>measured offset against the reference preset:</b> "
         + (f"{off:+.3g} deg" if isinstance(off, (int, float)) else "not known (not measured)") + "</p>"
-        f"<p>{_e(fid.get('statement', ''))}</p>"
+        + (f"<p>{_e(fid['offset_detail'])}</p>" if fid.get("offset_detail") else "")
+        + f"<p>{_e(fid.get('statement', ''))}</p>"
         "<p>Parameters calibrated on a simplified model belong to that model.</p>"
         + "".join(f"<p class='bad'>{_e(n)}</p>" for n in r.notes if "SLIPPED" in n) + "</div>")
     ptab = pd.DataFrame([{**p.to_dict(), "levels": p.levels} for p in r.parameters])

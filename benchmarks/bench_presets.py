@@ -21,7 +21,8 @@ Examples::
     .venv/bin/python benchmarks/bench_presets.py --presets quick reference --seeds 1 2 3 --json out.json
     .venv/bin/python benchmarks/bench_presets.py --presets smoke --trend friction --seeds 1 2 3
     .venv/bin/python benchmarks/bench_presets.py --presets smoke --set particles.shape=sphere ...
-    .venv/bin/python benchmarks/bench_presets.py --offsets benchmarks/results/*_baseline.json
+    .venv/bin/python benchmarks/bench_presets.py --offsets benchmarks/results/*_baseline.json \
+        --write dem_core/preset_offsets.json
 
 Not part of the test run: a `reference` run takes hours of CPU on 2 cores.
 """
@@ -184,9 +185,10 @@ def committed_runs(paths):
     return kept, aside
 
 
-def offsets_table(paths):
+def offsets_table(paths, write=None):
     """The docs' table: each preset's baseline angle over its committed packings and its
-    distance from `reference`, from result files only (nothing is run)."""
+    distance from `reference`, from result files only (nothing is run). `write`: also write
+    the record `dem_core.presets.measured_offset` reads (dem_core/preset_offsets.json)."""
     runs, aside = committed_runs(paths)
     presets = {}
     for name in sorted({r["preset"] for r in runs}, key=lambda n: (n != "reference", n)):
@@ -194,7 +196,8 @@ def offsets_table(paths):
         m, se = mean_se([r["angle_deg"] for r in rows])
         presets[name] = {"angle_deg": m, "se_deg": se, "seeds": [r["seed"] for r in rows],
                          "angles_deg": [r["angle_deg"] for r in rows], "regimes": [r["regime"] for r in rows],
-                         "files": sorted({r["file"] for r in rows})}
+                         "files": sorted({r["file"] for r in rows}),
+                         "config_hash": rows[0]["config_hash"], "hash_seed": rows[0]["seed"]}
     minus_reference(presets)
     print("\n| preset | packing seeds | angle_deg per packing | mean (SE over packings) | regimes | minus reference |")
     print("|---|---|---|---|---|---|")
@@ -210,6 +213,22 @@ def offsets_table(paths):
               f"{v['angle_deg']:.2f} ({se}) | {', '.join(sorted(set(v['regimes'])))} | {off} |")
     for f, name, seed, why in aside:
         print(f"set aside: {f}: {name} seed {seed}: {why}")
+    if write:
+        if "reference" not in presets:
+            raise SystemExit("--write: no current reference run among the files")
+        from seedcal import __version__
+        from seedcal.atomic import write_text
+        from seedcal.jsonio import dumps
+        keep = ("angle_deg", "se_deg", "seeds", "angles_deg", "regimes", "files", "config_hash", "hash_seed")
+        doc = {"measured": {"command": " ".join(["benchmarks/bench_presets.py", *sys.argv[1:]]),
+                            "machine": machine(), "seedcal_version": __version__,
+                            "date": time.strftime("%Y-%m-%d")},
+               "reference": {k: presets["reference"][k] for k in keep},
+               "offsets": {n: {**{k: v[k] for k in keep}, "minus_reference_deg": v["minus_reference_deg"],
+                               "minus_reference_se_deg": v["minus_reference_se_deg"]}
+                           for n, v in presets.items() if n != "reference"}}
+        write_text(write, dumps(doc, indent=1) + "\n")
+        print(f"wrote {write}")
     return presets, aside
 
 
@@ -227,9 +246,10 @@ def main(argv=None):
     p.add_argument("--out", metavar="DIR", help="keep each run's outputs in DIR/<preset>-<seed>")
     p.add_argument("--offsets", nargs="+", metavar="JSON",
                    help="run nothing: the table of each preset's distance from reference, from these result files")
+    p.add_argument("--write", metavar="FILE", help="with --offsets: write the offsets record (dem_core/preset_offsets.json)")
     args = p.parse_args(argv)
     if args.offsets:
-        offsets_table(args.offsets)
+        offsets_table(args.offsets, args.write)
         return
 
     print("command: " + " ".join([Path(sys.executable).name, *sys.argv]))

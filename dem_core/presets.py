@@ -489,3 +489,35 @@ def schema_table() -> list:
         allowed = ", ".join(map(str, spec.choices + spec.special))
         rows.append((key, spec.kind, spec.units, allowed, spec.doc))
     return rows
+
+
+# ---------------------------------------------------------------------------------------------
+# measured distance of each preset from `reference` (issue 5's table): DATA, written by
+# ``benchmarks/bench_presets.py --offsets RESULTS.json ... --write dem_core/preset_offsets.json``
+def _offsets_file():
+    return resources.files("dem_core") / "preset_offsets.json"
+
+
+def measured_offset(preset: str) -> dict | None:
+    """The measured difference of `preset`'s baseline angle from `reference`'s, or None.
+
+    A record of ``dem_core/preset_offsets.json`` (``minus_reference_deg``, its SE where both
+    presets have several packings, the packing seeds, both presets' regimes, the result files it
+    came from, the command and machine). None where none is recorded, or where `preset` or
+    `reference` has changed since the measurement (its config hash at the recorded seed is not
+    the recorded one): an offset measured on another model is not this model's.
+    """
+    import json
+    f = _offsets_file()
+    if not f.is_file():
+        return None
+    with f.open() as fh:
+        doc = json.load(fh)
+    rec = doc.get("offsets", {}).get(preset)
+    ref = doc.get("reference")
+    if rec is None or ref is None:
+        return None
+    for name, r in ((preset, rec), ("reference", ref)):
+        if load_config(name, seed=r["hash_seed"]).config_hash() != r["config_hash"]:
+            return None
+    return {**rec, "reference": ref, "measured": doc.get("measured", {})}

@@ -1,0 +1,68 @@
+"""The measured offsets of the presets from `reference` (dem_core/preset_offsets.json): read back
+only while both presets are the ones measured, and carried into the DEM evaluator's fidelity
+statement (the calibration report's banner)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dem_core import presets as P
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _record(smoke_hash, ref_hash):
+    return {"measured": {"command": "benchmarks/bench_presets.py --offsets x.json", "date": "2026-12-12"},
+            "reference": {"angle_deg": 35.0, "se_deg": None, "seeds": [1], "angles_deg": [35.0],
+                          "regimes": ["slipping"], "config_hash": ref_hash, "hash_seed": 1, "files": ["r.json"]},
+            "offsets": {"smoke": {"angle_deg": 33.5, "se_deg": 0.3, "seeds": [1, 2, 3], "angles_deg": [33, 33.5, 34],
+                                  "regimes": ["slipping"] * 3, "config_hash": smoke_hash, "hash_seed": 1,
+                                  "files": ["s.json"], "minus_reference_deg": -1.5, "minus_reference_se_deg": None}}}
+
+
+@pytest.fixture
+def offsets_file(tmp_path, monkeypatch):
+    path = tmp_path / "preset_offsets.json"
+    monkeypatch.setattr(P, "_offsets_file", lambda: path)
+    return path
+
+
+def test_offset_is_read_only_for_the_presets_measured(offsets_file):
+    smoke, ref = P.load_config("smoke", seed=1).config_hash(), P.load_config("reference", seed=1).config_hash()
+    assert P.measured_offset("smoke") is None                     # no file: not measured
+    offsets_file.write_text(json.dumps(_record(smoke, ref)))
+    rec = P.measured_offset("smoke")
+    assert rec["minus_reference_deg"] == -1.5 and rec["reference"]["angle_deg"] == 35.0
+    assert P.measured_offset("quick") is None                     # not in the record
+    offsets_file.write_text(json.dumps(_record("0" * 16, ref)))    # smoke changed since
+    assert P.measured_offset("smoke") is None
+    offsets_file.write_text(json.dumps(_record(smoke, "0" * 16)))  # reference changed since
+    assert P.measured_offset("smoke") is None
+
+
+def test_dem_evaluator_states_the_offset(offsets_file):
+    from analysis.dem_evaluator import DrumEvaluator
+    offsets_file.write_text(json.dumps(_record(P.load_config("smoke", seed=1).config_hash(),
+                                               P.load_config("reference", seed=1).config_hash())))
+    ev = DrumEvaluator("smoke")
+    assert ev.offset_vs_reference_deg == -1.5 == ev.fidelity["offset_vs_reference_deg"]
+    assert "-1.50 deg" in ev.fidelity["offset_detail"] and "reference: 1 packing(s), slipping" in ev.fidelity["offset_detail"]
+    changed = DrumEvaluator("smoke", settings={"drum.rpm": 15})   # another drum: the baseline offset is not its
+    assert changed.offset_vs_reference_deg is None and "not known for these settings" in changed.fidelity["offset_detail"]
+    assert DrumEvaluator("reference").offset_vs_reference_deg == 0.0
+
+
+def test_offsets_table_from_result_files(tmp_path):
+    # the committed smoke runs are the smoke preset as it is now (their config hashes match)
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_presets.py"), "--offsets",
+                          str(ROOT / "benchmarks" / "results" / "smoke_baseline.json")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    smoke = json.loads((ROOT / "benchmarks" / "results" / "smoke_baseline.json").read_text())
+    angles = [r["angle_deg"] for r in smoke["runs"]]
+    row = next(ln for ln in out.stdout.splitlines() if ln.startswith("| smoke |"))
+    assert f"{sum(angles) / len(angles):.2f}" in row and "set aside" not in out.stdout
