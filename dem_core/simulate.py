@@ -43,8 +43,9 @@ Outputs (``out_dir``, all written atomically, `seedcal.atomic`): ``angle_series.
 flow measures per frame), ``dump_t<time>.csv`` (and ``.vtk`` with ``output.vtk``) at
 ``output.dump_times_s`` and at the end, ``snapshot_start.png`` / ``snapshot_end.png`` (the
 cross-section, spheres coloured by speed, the fitted surface line and angle drawn),
-``result.json`` and ``checkpoint.npz`` (every ``output.checkpoint_every_s`` of simulated time;
-a run started again with the same configuration and ``out_dir`` resumes from it).
+``result.json`` and ``checkpoint.npz`` (when the fill ends and every
+``output.checkpoint_every_s`` of turning; a run started again with the same configuration and
+``out_dir`` resumes from it; a run killed during the fill starts afresh).
 
 Overlaps: ``overlap_mean`` and ``overlap_max`` are sphere-sphere overlaps over the smaller
 radius of the pair, over the touching pairs of every frame (mean) and their largest value.
@@ -361,7 +362,7 @@ def _save_checkpoint(path, engine, run, cfg_hash):
     meta = {"version": _CHECKPOINT_VERSION, "config_hash": cfg_hash, "turn_step0": run["turn_step0"],
             "dt_s": engine.dt_s,
             "bed": run["bed"].to_dict(), "frame_errors": run["frame_errors"],
-            "dumped": sorted(run["dumped"])}
+            "dumped": sorted(run["dumped"]), "sphere_steps_before_trim": run.get("sphere_steps_before_trim", 0)}
     arrays["meta"] = np.frombuffer(dumps(meta).encode("utf-8"), dtype=np.uint8)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
@@ -604,6 +605,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         run.update(ov_sum=float(s_), ov_n=int(n_), ov_max=float(m_),
                    engine_wall_s=float(arrays["engine_wall_s"]), frame_errors=meta["frame_errors"],
                    dumped=set(meta["dumped"]))
+        if meta.get("sphere_steps_before_trim"):   # for sphere-steps/s over the whole run
+            run["sphere_steps_before_trim"] = int(meta["sphere_steps_before_trim"])
         from dem_core.filling import BedReport
         bd = dict(meta["bed"])
         bd["notes"] = tuple(bd["notes"])
@@ -645,6 +648,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         run["bed"] = measure_bed(engine.state, particles, drum, filling, direction=drum.direction)
         if trim_note:
             run["bed"] = _replace_bed_notes(run["bed"], trim_note)
+        if ck_steps:   # the settled bed: a run killed later never fills again (the fill is a large
+            _save_checkpoint(ckpt_path, engine, run, cfg_hash)   # part of a big drum's cost)
     bed = run["bed"]
     notes += list(bed.notes)
 

@@ -112,6 +112,29 @@ def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path):
     assert res.steps == full.steps
 
 
+def test_a_run_killed_in_its_spin_up_resumes_from_the_settled_bed(tiny, tmp_path):
+    # killed before the first turning checkpoint (0.1 s): the checkpoint written when the fill
+    # ended is there, so the resumed run does not fill again and continues the same trajectory
+    cfg, _, full = tiny
+    seen = []
+
+    def kill(t_turn, done, total):
+        seen.append(t_turn)
+        if t_turn > 0.02:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        simulate_drum(cfg, out_dir=tmp_path, progress=kill)
+    assert (tmp_path / "checkpoint.npz").is_file()
+    filled = []
+    res = simulate_drum(cfg, out_dir=tmp_path, progress=lambda t, d, n: filled.append(t))
+    fill_end = round(full.params["turning_started_at_s"] / full.dt_s)
+    assert any("resumed from" in n and n.endswith(f"(step {fill_end})") for n in res.notes)
+    assert min(filled) >= 0.0       # no filling calls (their t_turn is negative)
+    np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
+    assert res.steps == full.steps and res.n_particles == full.n_particles
+
+
 def test_a_bed_on_a_frictionless_wall_is_reported_as_slipping():
     # no wall or cap friction at all: nothing drags the bed, it cannot turn with the drum
     # (with end caps, the angle read in the 6 mm slab behind the front cap)
