@@ -119,5 +119,8 @@ def test_defaults_hold_every_key_and_docs_list_every_key():
     text = DOCS.read_text(encoding="utf-8")
     documented = set(re.findall(r"^\| `([^`]+)` \|", text, flags=re.M))
     assert documented - set(P.PRESETS) == set(P.SCHEMA) | set(P.DYNAMIC_SCHEMA)
+    # the presets themselves are described in one place, docs/presets.md (simulate-config.md links it)
+    presets_doc = (DOCS.parent / "presets.md").read_text(encoding="utf-8")
+    assert "(presets.md)" in text
     for name in P.PRESETS:
-        assert f"| `{name}` |" in text
+        assert f"| `{name}` |" in presets_doc
