@@ -41,6 +41,7 @@ from scipy import stats
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["audit", "AuditResult", "Printed", "parse_printed", "internal_checks"]
 
@@ -366,7 +367,7 @@ def _decimals(frame: pd.DataFrame, column: str) -> int:
 # result
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class AuditResult:
+class AuditResult(SummaryMixin):
     """Result of `audit`.
 
     Attributes
@@ -447,9 +448,6 @@ class AuditResult:
                              f"{c['matches']} of {c['of']} figures reproduced (+{c['gained']})")
         lines += [f"Note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self):
         import html

@@ -65,6 +65,7 @@ from seedcal.atomic import write_text
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash, stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["FreeParameter", "study_parameters", "study_target", "study_fixed", "study_evaluator",
            "narrow_range", "calibrate", "load_calibration", "CalibrationResult", "CalibrationIncomplete",
@@ -311,14 +312,11 @@ def _records(df: pd.DataFrame) -> list:
     return df.where(df.notna(), None).to_dict(orient="records")
 
 
-class _ResultFile:
+class _ResultFile(SummaryMixin):
     """A stage's result: its text is ``summary()``; `write` puts ``to_dict()`` as strict JSON,
     atomically, in the file ``FILE_NAME`` of its ``directory`` (`_read_result` reads it back)."""
 
     FILE_NAME = ""   # set by each result class
-
-    def __str__(self) -> str:
-        return self.summary()
 
     def write(self, path: str | os.PathLike | None = None) -> Path:
         """Write the result (strict JSON) atomically; by default ``FILE_NAME`` in its folder."""
@@ -516,10 +514,6 @@ class CalibrationResult(_ResultFile):
         lines += [f"note: {n}" for n in self.notes]
         lines.append(f"({self.wall_s:.3g} s)")
         return "\n".join(lines)
-
-    def _repr_html_(self) -> str:
-        import html
-        return f"<pre>{html.escape(self.summary())}</pre>"
 
 
 # ------------------------------------------------------------------------------------------

@@ -35,6 +35,7 @@ from doe.factors import Factor
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["cross_validate", "CrossValidationResult", "MODELS"]
 
@@ -44,7 +45,7 @@ _METRICS = ("rmse", "mae", "press", "pred_r2")
 
 
 @dataclass(frozen=True)
-class CrossValidationResult:
+class CrossValidationResult(SummaryMixin):
     """Cross-validated errors of several surrogates on the same data.
 
     Attributes
@@ -114,12 +115,6 @@ class CrossValidationResult:
         lines.append(f"Smallest cross-validated RMSE (models with every fold fitted): {self.best or '(none)'}")
         lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
-
-    def _repr_html_(self):
-        return f"<pre>{self.summary()}</pre>"
 
 
 def _folds(keys: list, method: str, k: int, seed: int) -> np.ndarray:

@@ -47,6 +47,7 @@ from doe.terms import model_matrix, parse_term
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["invert", "InversionResult", "PolynomialSurface"]
 
@@ -180,7 +181,7 @@ class _Evaluator:
 # result
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class InversionResult:
+class InversionResult(SummaryMixin):
     """Result of `invert`, shaped like SciPy's OptimizeResult plus the solution set.
 
     Attributes
@@ -356,9 +357,6 @@ class InversionResult:
         for n in self.notes:
             lines.append(f"Note: {n}")
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self):
         import html

@@ -65,6 +65,7 @@ import numpy as np
 import pandas as pd
 
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = [
     "IMAGE_EXTENSIONS", "VIDEO_EXTENSIONS", "MediaFrame", "iter_frames", "DrumCircle", "find_drum",
@@ -711,7 +712,7 @@ def segment_bed(image, circle: DrumCircle, settings: MeasureSettings | None = No
 # ---------------------------------------------------------------------------------------------
 # one frame
 @dataclass(frozen=True, eq=False)
-class FrameAngle:
+class FrameAngle(SummaryMixin):
     """The dynamic angle of one picture.
 
     Attributes
@@ -775,9 +776,6 @@ class FrameAngle:
         ]
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
 
 def _roi(roi, shape, where):
@@ -930,7 +928,7 @@ def regime_from_angles(series, profile_deviations, s_shape=0.03):
 
 
 @dataclass(frozen=True, eq=False)
-class MeasureResult:
+class MeasureResult(SummaryMixin):
     """The dynamic angle of a filmed (or photographed) drum, frame by frame and over time.
 
     Attributes
@@ -1048,9 +1046,6 @@ class MeasureResult:
             lines.append(f"  plot             {self.plot}")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self) -> str:
         import html

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["STUDY_CAMERA_DISTANCE_M", "RenderedDrum", "render_drum", "render_frames"]
 
@@ -58,7 +59,7 @@ def _rgb(value, name):
 
 
 @dataclass(frozen=True, eq=False)
-class RenderedDrum:
+class RenderedDrum(SummaryMixin):
     """A rendered front view of a drum.
 
     Attributes
@@ -103,9 +104,6 @@ class RenderedDrum:
                  f"  drum circle ({cx:.1f}, {cy:.1f}) r {r:.1f} px, {self.px_per_m / 1e3:.3f} px/mm at the front cap"]
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def save(self, path) -> Path:
         """Write the picture as PNG, atomically."""

@@ -35,6 +35,7 @@ from seedcal.atomic import write_text
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["reproduce", "StudyReproduction", "study_factors", "published_table10", "published_table3"]
 
@@ -138,7 +139,7 @@ def _equation2() -> tuple[dict, list[str]]:
 
 
 @dataclass(frozen=True)
-class StudyReproduction:
+class StudyReproduction(SummaryMixin):
     """The study's tables recomputed beside the published ones (module docstring).
 
     Attributes
@@ -232,9 +233,6 @@ class StudyReproduction:
             lines.append(f"  FAILS {c['check']} [{c['source']}]" + (f": {c['detail']}" if c["detail"] else ""))
         lines += [""] + [f"Note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self):
         import html

@@ -47,6 +47,7 @@ import pandas as pd
 
 from dem_core.config import JIT
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = [
     "SurfaceProfile", "SurfaceFit", "AngleResult", "cross_section", "surface_highest",
@@ -525,7 +526,7 @@ def _profile_deviation(h, y, ok, slope, intercept, chord):
 # ---------------------------------------------------------------------------------------------
 # the whole estimator
 @dataclass(frozen=True, eq=False)
-class AngleResult:
+class AngleResult(SummaryMixin):
     """The dynamic angle of repose of one frame.
 
     Attributes
@@ -585,9 +586,6 @@ class AngleResult:
         ]
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
 
 

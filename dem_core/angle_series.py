@@ -52,6 +52,7 @@ import numpy as np
 import pandas as pd
 
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = [
     "STANDARD_GRAVITY", "froude_number", "mser_truncation", "batch_means", "find_collapses",
@@ -173,7 +174,7 @@ def find_collapses(angle, min_drop_deg=None):
 
 
 @dataclass(frozen=True, eq=False)
-class AngleSeriesResult:
+class AngleSeriesResult(SummaryMixin):
     """Steady-state statistics of a dynamic-angle time series.
 
     Attributes
@@ -260,9 +261,6 @@ class AngleSeriesResult:
             lines.append(f"  regime           {self.regime}")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
 
 def analyse_angle_series(time_s, angle_deg, *, regime=None, min_drop_deg=None, batch_size=None,
@@ -427,7 +425,7 @@ def flow_metrics(positions, velocities, radii, drum_radius, omega, fit, *, axis=
 
 
 @dataclass(frozen=True)
-class RegimeResult:
+class RegimeResult(SummaryMixin):
     """The flow regime and the measures that decided it (see the module docstring): the
     frame-mean bed rotation over the drum's, the fraction of frames whose surface flows, the
     median S-shape of the surface, the Froude number."""
@@ -448,9 +446,6 @@ class RegimeResult:
         return (f"Flow regime: {self.regime} ({self.reason}); bed rotation {self.bed_rotation:.2f} of the drum's, "
                 f"surface flowing in {100 * self.active_fraction:.0f} % of {self.n_frames} frames, "
                 f"S-shape {self.profile_deviation:.3f}, Fr = {fr}")
-
-    def __str__(self):
-        return self.summary()
 
 
 def classify_regime(metrics, *, froude=None, slip_ratio=0.5, active_speed=0.5, active_fraction=0.5,
@@ -483,7 +478,7 @@ def classify_regime(metrics, *, froude=None, slip_ratio=0.5, active_speed=0.5, a
 # ---------------------------------------------------------------------------------------------
 # a whole run: frames -> angles, regime, statistics
 @dataclass(frozen=True, eq=False)
-class DrumAngles:
+class DrumAngles(SummaryMixin):
     """The dynamic angle of a drum run, from its particle frames (`analyse_frames`).
 
     Attributes
@@ -534,9 +529,6 @@ class DrumAngles:
             lines.append("  " + self.regime.summary())
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
 
 def analyse_frames(frames, drum, *, slab=None, start_s=None, method="highest", central_fraction=0.6,

@@ -40,6 +40,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["Drum", "Filling", "study_drum", "study_filling", "bed_surface_offset"]
 
@@ -65,7 +66,7 @@ def _material(name, value):
 
 
 @dataclass(frozen=True)
-class Drum:
+class Drum(SummaryMixin):
     """A horizontal rotating drum (tilt 0), in the coordinates of the module docstring.
 
     Parameters
@@ -176,9 +177,6 @@ class Drum:
         ends = "periodic slice" if self.periodic else f"caps: front {self.front_cap_material}, back {self.back_cap}"
         return (f"Drum {1e3 * self.diameter:.0f} x {1e3 * self.length:.0f} mm, {self.rpm:g} r/min "
                 f"(Fr = {self.froude():.4f}), wall {self.wall_material}, {ends}")
-
-    def __str__(self):
-        return self.summary()
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,7 @@ import pandas as pd
 
 from seedcal import atomic
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["DrumCase", "ExportResult", "export_case", "calibration_overrides", "write_csv",
            "write_liggghts", "liggghts_deck", "export", "cylinder_stl", "disc_stl", "contact_model",
@@ -145,7 +146,7 @@ class DrumCase:
 
 
 @dataclass(frozen=True, eq=False)
-class ExportResult:
+class ExportResult(SummaryMixin):
     """What an export wrote.
 
     Attributes: to (liggghts or csv), out_dir, files (name -> path), case (`DrumCase`), notes,
@@ -192,9 +193,6 @@ class ExportResult:
         lines += [f"  wrote {p}" for p in self.files.values()]
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self):
         import html

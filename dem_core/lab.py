@@ -62,6 +62,7 @@ from dem_core.materials import InteractionTable
 from dem_core.state import RigidTemplate, build_state
 from seedcal.errors import InputError
 from seedcal.provenance import stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["collide", "drop", "incline", "CollideResult", "DropResult", "InclineResult",
            "body_template", "GAP_RADII"]
@@ -185,7 +186,7 @@ def _params(table, material, wall, body, cfg, engine):
     return out
 
 
-class _Result:
+class _Result(SummaryMixin):
     """Results-object protocol shared by the lab tests (statsmodels style)."""
 
     _headline: tuple = ()
@@ -217,9 +218,6 @@ class _Result:
 
     def _repr_html_(self):
         return "<pre>" + self.summary() + "</pre>"
-
-    def __str__(self):
-        return self.summary()
 
 
 # ----------------------------------------------------------------------------- collide

@@ -44,6 +44,7 @@ from numba import jit, prange
 from dem_core.config import PARALLEL_JIT
 from dem_core.state import RigidTemplate
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["MassProperties", "union_mass_properties", "rigid_template", "DEFAULT_RESOLUTION"]
 
@@ -148,7 +149,7 @@ def _principal(inertia):
 
 
 @dataclass(frozen=True)
-class MassProperties:
+class MassProperties(SummaryMixin):
     """Mass properties of a union of spheres (fields in the module docstring)."""
 
     volume: float
@@ -195,9 +196,6 @@ class MassProperties:
                  f"  quadrature            {self.resolution} columns along the longest extent,"
                  f" relative change from half that {self.convergence:.2g}"]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
 
 def _check_spheres(centres, radii):

@@ -31,6 +31,7 @@ from importlib import resources
 
 from seedcal.errors import InputError
 from seedcal.provenance import config_hash
+from seedcal.results import SummaryMixin
 
 __all__ = ["SCHEMA", "STUDY_VALUES", "PRESETS", "Key", "SimulationConfig", "load_config",
            "preset_names", "parse_set", "schema_table"]
@@ -263,7 +264,7 @@ def parse_set(text: str):
 
 # --- the resolved configuration ---------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class SimulationConfig:
+class SimulationConfig(SummaryMixin):
     """A fully resolved drum-simulation configuration.
 
     Attributes
@@ -365,9 +366,6 @@ class SimulationConfig:
             src = self.sources.get(k, "")
             lines.append(f"  {k:32s} {v!r:24s} {src}")
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
 
 def _toml_value(v):

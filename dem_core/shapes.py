@@ -81,6 +81,7 @@ from dem_core.mass_properties import MassProperties, rigid_template, union_mass_
 from dem_core.state import RigidTemplate
 from seedcal import atomic
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["WedgeShape", "SeedTemplate", "fit_template", "load_template_csv",
            "sample_seed_sizes", "seed_population", "measured_seed", "MAX_SPHERES"]
@@ -284,7 +285,7 @@ def _union_half_height(xs, ys, rs, gx, gy):
 # ----------------------------------------------------------------------------- results
 
 @dataclass(frozen=True)
-class SeedTemplate:
+class SeedTemplate(SummaryMixin):
     """A fitted seed clump: body-frame template, mass properties, fit error and mass check."""
 
     shape: WedgeShape
@@ -330,9 +331,6 @@ class SeedTemplate:
                  f" g ({m['ratio'] - 1:+.1%}); the measured mass needs "
                  f"{m['density_for_measured_mass_kg_m3']:.0f} kg/m^3 with this volume"]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self):
         return "<pre>" + self.summary() + "</pre>"

@@ -63,6 +63,7 @@ import numpy as np
 import pandas as pd
 
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["DrumResult", "simulate_drum", "CHECKPOINT_NAME"]
 CHECKPOINT_NAME = "checkpoint.npz"
@@ -74,7 +75,7 @@ _CHECKPOINT_VERSION = 1
 
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class DrumResult:
+class DrumResult(SummaryMixin):
     """The result of one drum simulation (fields of `seedcal simulate --json`, DESIGN.md).
 
     Attributes
@@ -175,9 +176,6 @@ class DrumResult:
                          f"bulk density {b.bulk_density_kg_m3:.0f} kg/m^3, packing {b.packing_fraction:.3f}")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self):
         import html

@@ -51,6 +51,7 @@ from doe.plan import Plan, coded_column
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["adaptive_design", "AdaptiveDesign", "contour_expected_improvement", "band_fraction", "DesignSettings",
            "design_loop", "design_result", "batch_rows", "StopDesign"]
@@ -95,7 +96,7 @@ def band_fraction(mean, sd, target: float, z: float = 1.959963984540054) -> floa
 
 
 @dataclass(frozen=True)
-class AdaptiveDesign:
+class AdaptiveDesign(SummaryMixin):
     """The runs of a sequential design and how it ended.
 
     Attributes
@@ -205,9 +206,6 @@ class AdaptiveDesign:
             lines += ["", self.history.to_string(index=False)]
         lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
-
-    def __str__(self):
-        return self.summary()
 
     def _repr_html_(self) -> str:
         import html

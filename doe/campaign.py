@@ -54,6 +54,7 @@ from seedcal.atomic import atomic_path, check_writable
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash, stamp
+from seedcal.results import SummaryMixin
 
 __all__ = ["run_seed", "run_dir_of", "read_plan_table", "run_campaign", "campaign_status", "campaign_results",
            "CampaignRun", "CampaignStatus", "CampaignResults", "ProgressBar", "PlanInputs", "prepare_plan",
@@ -165,7 +166,7 @@ def _plan_row(frame: pd.DataFrame, i: int) -> dict:
 # ---------------------------------------------------------------------------------- results objects
 
 @dataclass(frozen=True)
-class CampaignStatus:
+class CampaignStatus(SummaryMixin):
     """Where a campaign stands (`campaign_status`, ``seedcal status``).
 
     Attributes: ``directory``; ``evaluator`` (its spec); ``config_hash``; ``seed`` (campaign
@@ -239,16 +240,13 @@ class CampaignStatus:
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
 
-    def __str__(self) -> str:
-        return self.summary()
-
     def _repr_html_(self) -> str:
         import html
         return f"<pre>{html.escape(self.summary())}</pre>" + self.to_frame().to_html(index=False, na_rep="")
 
 
 @dataclass(frozen=True)
-class CampaignRun:
+class CampaignRun(SummaryMixin):
     """What one call of `run_campaign` did, and where the campaign stands after it.
 
     Attributes: ``status`` (`CampaignStatus`); ``evaluated`` (runs evaluated by this call),
@@ -287,9 +285,6 @@ class CampaignRun:
                 + (f", {self.retried} failed runs retried" if self.retried else "")
                 + (f", {self.skipped_failed} failed runs not retried" if self.skipped_failed else "") + ")")
         return head + "\n" + self.status.summary() + "".join(f"\n  note: {n}" for n in self.notes)
-
-    def __str__(self) -> str:
-        return self.summary()
 
 
 # ---------------------------------------------------------------------------------- progress

@@ -41,6 +41,7 @@ from doe.factors import Factor, check_factors
 from doe.plan import Plan
 from doe.terms import MODELS, model_matrix, model_terms, parse_terms, term_name
 from seedcal.errors import InputError
+from seedcal.results import SummaryMixin
 
 __all__ = ["DesignEvaluation", "evaluate_design", "relative_efficiency", "region_moments", "FDS_FRACTIONS"]
 
@@ -53,7 +54,7 @@ _NEXT_MODEL = {"mean": "linear", "linear": "2fi", "2fi": "cubic", "quadratic": "
 
 
 @dataclass(frozen=True)
-class DesignEvaluation:
+class DesignEvaluation(SummaryMixin):
     """Evaluation of a design for one model (see the module docstring for the definitions)."""
 
     design: str
@@ -155,9 +156,6 @@ class DesignEvaluation:
 
     def _repr_html_(self) -> str:
         return ("<pre>" + html.escape(self.summary()) + "</pre>")
-
-    def __str__(self) -> str:
-        return self.summary()
 
 
 # -- helpers ---------------------------------------------------------------------------------
