@@ -274,7 +274,6 @@ def collide(shape: str = "sphere", spheres: int = 32, diameter: float | None = N
         walls = []
         e_in = table.pair(material, material).restitution
     eng = Engine(state, table, walls, EngineConfig(**cfg))
-    axis = 2 if target == "plate" else 0
     v_before = (-speed if target == "plate" else speed)
     track = {"first": None, "last": None}
 
