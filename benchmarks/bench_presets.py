@@ -151,7 +151,7 @@ def minus_reference(presets):
         v["minus_reference_deg"] = v["angle_deg"] - ref["angle_deg"]
         v["minus_reference_se_deg"] = se
         print(f"  {name}: {v['minus_reference_deg']:+.2f} deg (SE "
-              f"{'n/a: ' + ('one packing' if ref['se_deg'] is None else 'one packing of ' + name) if se is None else f'{se:.2f}'})")
+              f"{'n/a: ' + ('reference has one packing' if ref['se_deg'] is None else name + ' has one packing') if se is None else f'{se:.2f}'})")
 
 
 def committed_runs(paths):
@@ -220,9 +220,9 @@ def offsets_table(paths, write=None):
         from seedcal.atomic import write_text
         from seedcal.jsonio import dumps
         keep = ("angle_deg", "se_deg", "seeds", "angles_deg", "regimes", "files", "config_hash", "hash_seed")
+        # each result file holds its own runs' machine, version, config and seed
         doc = {"measured": {"command": " ".join(["benchmarks/bench_presets.py", *sys.argv[1:]]),
-                            "machine": machine(), "seedcal_version": __version__,
-                            "date": time.strftime("%Y-%m-%d")},
+                            "seedcal_version": __version__, "date": time.strftime("%Y-%m-%d")},
                "reference": {k: presets["reference"][k] for k in keep},
                "offsets": {n: {**{k: v[k] for k in keep}, "minus_reference_deg": v["minus_reference_deg"],
                                "minus_reference_se_deg": v["minus_reference_se_deg"]}

@@ -23,8 +23,9 @@
 # cores it starts from the `smoke` preset (4-sphere seeds of the mean size, coarse time step)
 # and shrinks it further: an 80 mm drum (the study's is 150 mm) turning at 30 r/min (the
 # study: 10 r/min) for 1.5 s, with its end caps (not a periodic slice). Its angle says
-# nothing about the study's 38.6 deg; `seedcal simulate --preset reference` or `paper` is the
-# full set-up (hours of CPU).
+# nothing about the study's 38.6 deg; `seedcal simulate --preset reference` is the full drum
+# at a scaled shear modulus (about an hour on two cores; its bed slips on the wall at 37.0 deg,
+# docs/presets.md), `paper` the study's own set-up (about 11 h).
 
 # %%
 import tempfile
