@@ -61,35 +61,45 @@ seedcal's profile (one thread, CPU time, case a, omp): 1254 us/step = contact fo
 18.79 +- 0.95 deg (batch-means s.e.), difference -0.54 deg; both beds SLIPPING (the regime
 classifier), so these are wall-friction angles, not dynamic angles of repose.
 
-Measured again 2026-12-12 on the same VM when it was idle (load average 0.7-1.4), two cores:
-``.venv/bin/python benchmarks/bench_liggghts_drum.py --cases a c --steps 1000 --fill-s 0.25
---spin-up-s 0.05 --settle-s 0.1 --wave-fraction 0.2 --ranks 1 2 --layers tbb omp``
-(sphere-steps per second; ratio against LIGGGHTS at the same number of cores):
+Measured again 2026-12-12 on the same VM when it was idle (load average 0.8-2.0: nothing else
+running), all four cases, 1 and 2 cores, with the deck's spare insertion waves (every LIGGGHTS
+run placed the full count, 2 ranks included; the full output is
+benchmarks/results/liggghts_drum_speed_2core.txt):
+``.venv/bin/python benchmarks/bench_liggghts_drum.py --cases a b c d --steps 1000 --fill-s 0.25
+--spin-up-s 0.05 --settle-s 0.1 --wave-fraction 0.2 --ranks 1 2 --layers omp``
+(sphere-steps per second, seedcal with the OpenMP layer; ratio seedcal / LIGGGHTS at the same
+number of cores; an earlier idle run with ``--layers tbb omp`` had tbb slower in every case):
 
-====  =====  ===========  ===========  ==================  ==================
-case  cores  LIGGGHTS     seedcal tbb  seedcal omp         best ratio
-====  =====  ===========  ===========  ==================  ==================
-a     1      3.40e6       2.06e6       2.55e6              0.75 (omp)
-a     2      6.64e6       2.79e6       3.38e6              0.51 (omp)
-c     1      4.69e6       5.62e6       6.45e6              1.38 (omp)
-c     2      6.57e6 (*)   7.78e6       1.245e7             1.90 (omp)
-====  =====  ===========  ===========  ==================  ==================
+====  =====  =============  =============  =====  =============  =============  =====
+case  N      LIGGGHTS 1     seedcal 1      ratio  LIGGGHTS 2     seedcal 2      ratio
+====  =====  =============  =============  =====  =============  =============  =====
+a     3164   3.26e6         2.45e6         0.75   6.92e6         3.95e6         0.57
+b     15820  2.72e6         1.97e6         0.72   3.63e6         3.28e6         0.90
+c     4664   4.51e6         6.19e6         1.37   6.53e6         1.02e7         1.56
+d     18656  6.11e6         1.40e7         2.29   8.00e6         2.12e7         2.64
+====  =====  =============  =============  =====  =============  =============  =====
 
-(*) LIGGGHTS with 2 ranks inserted 472 of the 583 seeds (3776 spheres), so that row is not the
-identical case. The 3x goal is not reached on any case; on spheres seedcal is slower than
-LIGGGHTS, and two seedcal threads scale by 1.3x (spheres) and 1.9x (seeds, omp) against
-LIGGGHTS's 1.95x and 1.4x. Profile, case a, omp: one thread 1800 us/step = forces 1366 (76 %) +
-rebuilds 15 + rest 419; two threads 1174 = forces 760 (65 %) + rebuilds 8 + rest 406: the
-time is in the per-pair contact maths, which is where the speed-up has to come from. omp beat
-tbb in every case on the idle machine, so dem_core.config puts it first.
+(a: 4 mm spheres, 40 mm periodic slice; b: the same in the 200 mm drum with caps; c: 8-sphere
+seeds and d: 32-sphere seeds, 40 mm periodic slice.) The 3x goal is not reached on any case:
+seedcal is slower than LIGGGHTS on spheres and faster on clumps (the spheres of a seed form no
+pairs and the body integration is per seed), 2.64x at best (32-sphere seeds, 2 cores). The
+earlier case-c row at 2 cores (1.90) was against a LIGGGHTS bed of 472 seeds; with all 583 it is
+1.56 (LIGGGHTS' rate hardly changed, 6.57e6 -> 6.53e6; seedcal's 2-thread rate varies between
+runs, 1.02e7-1.25e7).
 
-Steady angles, case c (8-sphere seeds, idle machine): ``--no-speed --angle --angle-cases c
---angle-s 2.5 --fill-s 0.25 --spin-up-s 0.25 --settle-s 0.1 --wave-fraction 0.2``: seedcal
-35.98 +- 0.64 deg (583 seeds), LIGGGHTS on 2 ranks 31.92 +- 0.46 deg, difference +4.06 deg, both
-SLIPPING; NOT the same case: LIGGGHTS inserted only 472 of the 583 seeds (its wave insertion
-in the 40 mm slice on 2 ranks falls short), and a smaller bed slips at a lower angle. The
-1.5 deg goal for seeds is therefore not checked yet: the LIGGGHTS insertion must place the
-full count first.
+Where the time goes (the ``profile`` lines; us per step, one thread in CPU time): spheres, case
+a, 1242 = contact forces 941 (76 %) + rebuilds 12 + the rest 290; case b, 7480 = forces 6991
+(93 %) + rebuilds 85 + rest 404. Seeds: case c, forces 467 of 704, rebuilds 397 (14 in 1000
+steps); case d, 1265 = forces 558 (44 %) + rebuilds 545 (43 %, 12 in 1000 steps) + rest 162.
+So on spheres the per-pair contact maths is the cost; on seeds the neighbour rebuilds are as
+large as the forces (their skin, 0.4 of the smallest sphere radius, is small for a 32-sphere
+clump's motion). With two threads the forces scale by 1.6-2.1x but the rest does not (case a:
+290 -> 454 us, case b: 404 -> 2119): the four small parallel regions of a step (two kicks, the
+drift, the sphere positions) cost more in fork and join than they save; fusing them into one
+region is the next step. The profile subtracts separately timed force calls and rebuilds from
+the whole step, so its "rest" is approximate (case c, one thread, came out negative).
+
+Steady angles, case c (8-sphere seeds), both codes placing all 583 seeds: see below.
 """
 from __future__ import annotations
 
