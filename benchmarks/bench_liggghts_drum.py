@@ -99,7 +99,13 @@ drift, the sphere positions) cost more in fork and join than they save; fusing t
 region is the next step. The profile subtracts separately timed force calls and rebuilds from
 the whole step, so its "rest" is approximate (case c, one thread, came out negative).
 
-Steady angles, case c (8-sphere seeds), both codes placing all 583 seeds: see below.
+Steady angles, case c (8-sphere seeds, idle machine): ``--no-speed --angle --angle-cases c
+--angle-s 2.5 --fill-s 0.25 --spin-up-s 0.25 --settle-s 0.1 --wave-fraction 0.2 --ranks 2``,
+both codes with all 583 seeds (since the deck's spare insertion waves): seedcal 35.98 +- 0.64
+deg, LIGGGHTS on 2 ranks 35.57 +- 0.71 deg (batch-means s.e.), difference **+0.42 deg**, within
+the 1.5 deg goal for seeds; both beds SLIPPING, so these are wall-friction angles. (Before the
+spare waves LIGGGHTS placed 472 seeds and its smaller bed slipped at 31.92 deg: +4.06.) Cases b
+and d have no angle comparison yet.
 """
 from __future__ import annotations
 
