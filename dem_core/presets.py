@@ -34,7 +34,7 @@ from seedcal.provenance import config_hash
 from seedcal.results import SummaryMixin
 
 __all__ = ["SCHEMA", "STUDY_VALUES", "PRESETS", "Key", "SimulationConfig", "load_config",
-           "preset_names", "parse_set", "schema_table"]
+           "preset_names", "parse_set", "schema_table", "measured_offset"]
 
 _MATERIAL_FIELDS = ("poisson_ratio", "density", "shear_modulus")
 _PAIR_FIELDS = ("static_friction", "rolling_friction", "restitution")
@@ -501,7 +501,7 @@ def measured_offset(preset: str) -> dict | None:
 
     A record of ``dem_core/preset_offsets.json`` (``minus_reference_deg``, its SE where both
     presets have several packings, the packing seeds, both presets' regimes, the result files it
-    came from, the command and machine). None where none is recorded, or where `preset` or
+    came from, the command that wrote it). None where none is recorded, or where `preset` or
     `reference` has changed since the measurement (its config hash at the recorded seed is not
     the recorded one): an offset measured on another model is not this model's.
     """
