@@ -24,7 +24,9 @@ Examples::
     .venv/bin/python benchmarks/bench_presets.py --offsets benchmarks/results/*_baseline.json \
         --write dem_core/preset_offsets.json
 
-Not part of the test run: a `reference` run takes hours of CPU on 2 cores.
+``--offsets`` runs nothing: it computes the docs' table of each preset's distance from
+`reference` from committed result files (and with ``--write`` the record the DEM evaluator
+reads). Not part of the test run: a `reference` run takes about an hour on 2 cores.
 """
 from __future__ import annotations
 
@@ -147,11 +149,16 @@ def minus_reference(presets):
     for name, v in presets.items():
         if name == "reference":
             continue
-        se = math.hypot(v["se_deg"], ref["se_deg"]) if v["se_deg"] is not None and ref["se_deg"] is not None else None
+        if ref["se_deg"] is None:
+            se, se_txt = None, "n/a: reference has one packing"
+        elif v["se_deg"] is None:
+            se, se_txt = None, f"n/a: {name} has one packing"
+        else:
+            se = math.hypot(v["se_deg"], ref["se_deg"])
+            se_txt = f"{se:.2f}"
         v["minus_reference_deg"] = v["angle_deg"] - ref["angle_deg"]
         v["minus_reference_se_deg"] = se
-        print(f"  {name}: {v['minus_reference_deg']:+.2f} deg (SE "
-              f"{'n/a: ' + ('reference has one packing' if ref['se_deg'] is None else name + ' has one packing') if se is None else f'{se:.2f}'})")
+        print(f"  {name}: {v['minus_reference_deg']:+.2f} deg (SE {se_txt})")
 
 
 def committed_runs(paths):
@@ -170,10 +177,7 @@ def committed_runs(paths):
         else:   # one `seedcal simulate --json`
             prm = d["params"]
             runs = [{"preset": prm["preset"], "seed": prm["provenance"]["seed"], "sets": [],
-                     "config_hash": prm["config_hash"], "seedcal_version": prm["provenance"]["seedcal_version"],
-                     **{k: d[k] for k in ("angle_deg", "angle_mean_deg", "angle_sem_deg", "regime", "n_particles",
-                                          "n_spheres", "wall_s", "sphere_steps_per_s")},
-                     "bed_rotation": d["regime_detail"].get("bed_rotation")}]
+                     "config_hash": prm["config_hash"], "angle_deg": d["angle_deg"], "regime": d["regime"]}]
         for r in runs:
             now = load_config(r["preset"], seed=r["seed"]).config_hash()
             if r.get("sets") or r["config_hash"] != now:

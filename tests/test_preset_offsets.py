@@ -56,13 +56,23 @@ def test_dem_evaluator_states_the_offset(offsets_file):
     assert DrumEvaluator("reference").offset_vs_reference_deg == 0.0
 
 
-def test_offsets_table_from_result_files(tmp_path):
-    # the committed smoke runs are the smoke preset as it is now (their config hashes match)
+def test_shipped_offsets_are_the_committed_results(tmp_path):
+    # dem_core/preset_offsets.json is what bench_presets --offsets computes from the committed
+    # result files, and it is current: the default preset's offset is stated, not "not known"
+    results = sorted((ROOT / "benchmarks" / "results").glob("*_baseline*.json"))
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_presets.py"), "--offsets",
-                          str(ROOT / "benchmarks" / "results" / "smoke_baseline.json")],
+                          *map(str, results), "--write", str(tmp_path / "offsets.json")],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert out.returncode == 0, out.stderr
+    assert "set aside" not in out.stdout     # every committed baseline run is the preset as it is now
+    fresh = json.loads((tmp_path / "offsets.json").read_text())
+    shipped = json.loads((ROOT / "dem_core" / "preset_offsets.json").read_text())
+    for doc in (fresh, shipped):
+        doc.pop("measured")
+        for rec in [doc["reference"], *doc["offsets"].values()]:
+            rec["files"] = [Path(f).name for f in rec["files"]]   # relative or absolute paths
+    assert fresh == shipped
     smoke = json.loads((ROOT / "benchmarks" / "results" / "smoke_baseline.json").read_text())
     angles = [r["angle_deg"] for r in smoke["runs"]]
-    row = next(ln for ln in out.stdout.splitlines() if ln.startswith("| smoke |"))
-    assert f"{sum(angles) / len(angles):.2f}" in row and "set aside" not in out.stdout
+    assert shipped["offsets"]["smoke"]["angle_deg"] == pytest.approx(sum(angles) / len(angles), abs=1e-12)
+    assert P.measured_offset("smoke")["minus_reference_deg"] == shipped["offsets"]["smoke"]["minus_reference_deg"]
