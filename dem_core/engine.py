@@ -18,7 +18,11 @@ One step of length dt (velocity Verlet + NO_SQUISH, `dem_core.rigid_body`):
 3. forces and torques at the new positions (`dem_core.forces`: pairs, walls, gravity);
 4. kick(dt/2).
 
-The steps run inside one jitted chunk function (`_advance`) that returns early when some sphere
+Each step is two parallel loops over bodies and one over pairs: `_kick_drift_place` (1-2,
+the sphere positions, the periodic wrap and the skin check), the pair loop of `_forces`, and
+its body loop, which ends with the kick of 4. (Measured before this fusion, the four separate
+integration regions cost more with 2 threads than with 1: every region is a thread wake-up
+and a barrier.) The steps run inside one jitted chunk function (`_advance`) that returns early when some sphere
 has moved more than half the neighbour skin since the last neighbour-list build; the Python
 loop then rebuilds the list, carries the tangential histories over by merging the sorted pair
 keys, and continues. Every `EngineConfig.check_every` steps (and at the end of every `run`) the
@@ -53,18 +57,19 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import jit
+from numba import jit, prange
 
 from dem_core import walls as W
 import numba
 
-from dem_core.config import JIT, PARALLEL_MIN_SPHERES, TIME_STEP_SAFETY
+from dem_core.config import JIT, PARALLEL_JIT, PARALLEL_MIN_SPHERES, TIME_STEP_SAFETY
 from dem_core.contact.hertz_mindlin import LIMIT_TOTAL_FORCE, LIMIT_TRUNCATE_SPRING
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
 from dem_core.forces import PAIR_OUT_COLUMNS, _forces
-from dem_core.rigid_body import _drift, _kick, _sphere_positions, _wrap_bodies
+from dem_core.rigid_body import (_drift_body, _kick_body, _place_spheres, _wrap_body,
+                                 _wrap_bodies)
 from dem_core.state import State
 from dem_core.timestep import check_time_step, recommend_time_step
 from seedcal.errors import InputError
@@ -166,6 +171,36 @@ class EngineConfig:
         return asdict(self)
 
 
+@jit(**PARALLEL_JIT)
+def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat, body_angvel,
+                      body_mass, body_inertia, body_force, body_torque, body_first,
+                      sphere_local, sphere_pos, ref_pos):
+    """Steps 1-2 of a step for every body in one parallel loop: kick(h), drift(dt), sphere
+    positions, the periodic wrap (period None: none); returns how many spheres moved more than
+    half_skin from their place at the last neighbour-list build (> 0: rebuild).
+
+    The same per-body arithmetic as `_kick`, `_drift`, `_sphere_positions`, `_wrap_bodies`
+    and `neighbours._needs_rebuild` run one after the other (same bits); one parallel region
+    instead of three, and the wrap and the skin check no longer serial.
+    """
+    lim = half_skin * half_skin
+    far = 0
+    for b in prange(body_pos.shape[0]):
+        _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
+                   body_torque)
+        _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
+        _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos)
+        if period is not None:
+            _wrap_body(b, period, z0, body_pos, body_first, sphere_pos)
+        for s in range(body_first[b], body_first[b + 1]):
+            dx = sphere_pos[s, 0] - ref_pos[s, 0]
+            dy = sphere_pos[s, 1] - ref_pos[s, 1]
+            dz = neighbours._min_image(sphere_pos[s, 2] - ref_pos[s, 2], period)
+            if dx * dx + dy * dy + dz * dz > lim:
+                far += 1
+    return far
+
+
 @jit(**JIT)
 def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
              body_pos, body_vel, body_quat, body_angvel, body_mass, body_inertia,
@@ -185,23 +220,22 @@ def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
     """
     h = 0.5 * dt
     for step in range(n_steps):
-        _kick(h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force, body_torque)
-        _drift(dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
+        # the walls do not touch the bodies' kinematics: moved first, same result as after
         if moving_walls:
             W._advance_walls(wall_point, wall_normal, wall_velocity, wall_omega, wall_origin, dt)
-        _sphere_positions(body_pos, body_quat, body_first, sphere_local, sphere_pos)
-        if period is not None:  # (None: not periodic; this branch is compiled out)
-            _wrap_bodies(period, z0, body_pos, body_first, sphere_pos)
-        if neighbours._needs_rebuild(sphere_pos, ref_pos, half_skin, period):
+        far = _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat,
+                                body_angvel, body_mass, body_inertia, body_force, body_torque,
+                                body_first, sphere_local, sphere_pos, ref_pos)
+        if far > 0:
             return step, True
-        _forces(dt, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-                body_first, sphere_body, sphere_pos, sphere_radius,
+        # forces at the new positions, then the second kick in the same body loop
+        _forces(dt, h, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
+                body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
                 pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
                 wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
                 wall_origin, wall_material, wall_hist,
                 e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
                 body_force, body_torque, body_contacts, body_overlap)
-        _kick(h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force, body_torque)
     return n_steps, False
 
 
@@ -326,11 +360,12 @@ class Engine:
                 it.rolling_friction, bool(self.config.clip_attractive), self._limit_mode,
                 self._rolling, self.force, self.torque, self.contacts, self.overlap)
 
-    def _compute_forces(self):
+    def _compute_forces(self, kick_h=0.0):
+        """Forces at the current positions; then a kick by kick_h when it is > 0."""
         st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
         g = self.gravity
-        _forces(self.dt_s, g[0], g[1], g[2], self._kperiod, st.body_pos, st.body_vel, st.body_angvel,
-                st.body_mass, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
+        _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod, st.body_pos, st.body_vel,
+                st.body_angvel, st.body_quat, st.body_mass, st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
                 st.sphere_radius, self.pairs, self.pair_history, self.pair_out,
                 nl.body_pair_first, nl.body_pair_index, nl.body_pair_side, w.kind, w.point,
                 w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta,
@@ -409,10 +444,7 @@ class Engine:
                                  *self._args())
             if midway:
                 self._rebuild()
-                self._compute_forces()
-                st = self.state
-                _kick(0.5 * self.dt_s, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
-                      st.body_inertia, self.force, self.torque)
+                self._compute_forces(kick_h=0.5 * self.dt_s)
                 n += 1
             done += n
             self.step += n

@@ -23,7 +23,9 @@ One call of `_forces` does, in this order:
    is fixed and the result is bitwise identical for any thread count), then its own
    sphere-wall contacts (spheres in body order, walls in wall order; dense wall history
    ``(ns, nw, 3)``, see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's
-   velocity at the contact point subtracted), then gravity ``m g``.
+   velocity at the contact point subtracted), then gravity ``m g``; with ``kick_h > 0`` the
+   body's velocities then take the step's second kick by kick_h (`dem_core.rigid_body`), in
+   the same loop, which saves the engine a parallel region per step (0: no kick).
 
 The kernel's ``period`` is a float > 0 or None (not periodic; `dem_core.neighbours.kernel_period`):
 Numba compiles one version for each, the None one without any image arithmetic.
@@ -44,6 +46,7 @@ from dem_core.config import JIT, MIN_NORMAL_LENGTH, PARALLEL_JIT
 from dem_core.contact.hertz_mindlin import hertz_mindlin
 from dem_core.contact.rolling import (ROLLING_CDT, ROLLING_EDEM_RVD, cdt_torque,
                                       edem_rvd_torque, edem_standard_torque)
+from dem_core.rigid_body import _kick_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
 
@@ -79,8 +82,9 @@ def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy
 
 
 @jit(**PARALLEL_JIT)
-def _forces(dt, gx, gy, gz, period,
-            body_pos, body_vel, body_angvel, body_mass, body_material, body_first,
+def _forces(dt, kick_h, gx, gy, gz, period,
+            body_pos, body_vel, body_angvel, body_quat, body_mass, body_inertia,
+            body_material, body_first,
             sphere_body, sphere_pos, sphere_radius,
             pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
             wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
@@ -256,6 +260,9 @@ def _forces(dt, gx, gy, gz, period,
         body_torque[b, 2] = tbz
         body_contacts[b] = touching
         body_overlap[b] = deepest
+        if kick_h > 0.0:  # the step's second kick, in the same loop (one parallel region less)
+            _kick_body(b, kick_h, body_vel, body_angvel, body_quat, body_mass, body_inertia,
+                       body_force, body_torque)
 
 
 def compute_forces(state, pairs, pair_history, walls, wall_history, interactions, dt: float,
@@ -306,9 +313,9 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     overlap = np.zeros(nb)
     pair_out = np.zeros((pairs.shape[0], PAIR_OUT_COLUMNS))
     g = np.asarray(gravity, dtype=float)
-    _forces(float(dt), g[0], g[1], g[2], neighbours.kernel_period(period),
-            state.body_pos, state.body_vel, state.body_angvel, state.body_mass,
-            state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
+    _forces(float(dt), 0.0, g[0], g[1], g[2], neighbours.kernel_period(period),
+            state.body_pos, state.body_vel, state.body_angvel, state.body_quat,
+            state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
             state.sphere_radius, pairs, pair_history, pair_out, *pair_index,
             walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
             walls.origin, walls.material, wall_history,

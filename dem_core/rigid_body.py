@@ -41,6 +41,10 @@ Kernels (njit, callable from other njit code; arrays as in `dem_core.state`):
   -> (3,)`` world angular momentum about the origin [kg m^2/s].
 - ``quat_rotate(w, x, y, z, vx, vy, vz) -> (3 floats)`` and ``quat_rotate_inv`` (inline
   helpers: R v and R^T v).
+- ``_kick_body``, ``_drift_body``, ``_place_spheres``, ``_wrap_body``: the per-body parts of
+  the four kernels above (inline), so that the engine runs kick, drift, sphere positions and
+  wrap of a body in one parallel loop (`dem_core.engine._kick_drift_place`) with the same
+  arithmetic, bit for bit, as the separate kernels.
 - ``_kick_serial``, ``_drift_serial``, ``_sphere_positions_serial``: the same kernels compiled
   without ``parallel`` (same arguments, same results bit for bit), for loops of many steps
   over few bodies: a parallel launch per step costs microseconds, and milliseconds when the
@@ -79,42 +83,54 @@ def quat_rotate_inv(w, x, y, z, vx, vy, vz):
     return quat_rotate(w, -x, -y, -z, vx, vy, vz)
 
 
+@jit(inline="always", **JIT)
+def _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos):
+    """Body b's spheres at x_b + R(q_b) local (the per-body part of `_sphere_positions`)."""
+    w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
+    for s in range(body_first[b], body_first[b + 1]):
+        rx, ry, rz = quat_rotate(w, x, y, z, sphere_local[s, 0], sphere_local[s, 1],
+                                 sphere_local[s, 2])
+        sphere_pos[s, 0] = body_pos[b, 0] + rx
+        sphere_pos[s, 1] = body_pos[b, 1] + ry
+        sphere_pos[s, 2] = body_pos[b, 2] + rz
+
+
+@jit(inline="always", **JIT)
+def _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
+               body_torque):
+    """Kick of body b by h (the per-body part of `_kick`)."""
+    inv_m = 1.0 / body_mass[b]
+    body_vel[b, 0] += h * body_force[b, 0] * inv_m
+    body_vel[b, 1] += h * body_force[b, 1] * inv_m
+    body_vel[b, 2] += h * body_force[b, 2] * inv_m
+    w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
+    # body-frame angular momentum plus the body-frame torque impulse
+    ox, oy, oz = quat_rotate_inv(w, x, y, z, body_angvel[b, 0], body_angvel[b, 1],
+                                 body_angvel[b, 2])
+    tx, ty, tz = quat_rotate_inv(w, x, y, z, body_torque[b, 0], body_torque[b, 1],
+                                 body_torque[b, 2])
+    i1, i2, i3 = body_inertia[b, 0], body_inertia[b, 1], body_inertia[b, 2]
+    ox = (i1 * ox + h * tx) / i1
+    oy = (i2 * oy + h * ty) / i2
+    oz = (i3 * oz + h * tz) / i3
+    wx, wy, wz = quat_rotate(w, x, y, z, ox, oy, oz)
+    body_angvel[b, 0] = wx
+    body_angvel[b, 1] = wy
+    body_angvel[b, 2] = wz
+
+
 @jit(**PARALLEL_JIT)
 def _sphere_positions(body_pos, body_quat, body_first, sphere_local, sphere_pos):
-    nb = body_pos.shape[0]
-    for b in prange(nb):
-        w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
-        for s in range(body_first[b], body_first[b + 1]):
-            rx, ry, rz = quat_rotate(w, x, y, z, sphere_local[s, 0], sphere_local[s, 1],
-                                     sphere_local[s, 2])
-            sphere_pos[s, 0] = body_pos[b, 0] + rx
-            sphere_pos[s, 1] = body_pos[b, 1] + ry
-            sphere_pos[s, 2] = body_pos[b, 2] + rz
+    for b in prange(body_pos.shape[0]):
+        _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos)
 
 
 @jit(**PARALLEL_JIT)
 def _kick(h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
           body_torque):
-    nb = body_vel.shape[0]
-    for b in prange(nb):
-        inv_m = 1.0 / body_mass[b]
-        body_vel[b, 0] += h * body_force[b, 0] * inv_m
-        body_vel[b, 1] += h * body_force[b, 1] * inv_m
-        body_vel[b, 2] += h * body_force[b, 2] * inv_m
-        w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
-        # body-frame angular momentum plus the body-frame torque impulse
-        ox, oy, oz = quat_rotate_inv(w, x, y, z, body_angvel[b, 0], body_angvel[b, 1],
-                                     body_angvel[b, 2])
-        tx, ty, tz = quat_rotate_inv(w, x, y, z, body_torque[b, 0], body_torque[b, 1],
-                                     body_torque[b, 2])
-        i1, i2, i3 = body_inertia[b, 0], body_inertia[b, 1], body_inertia[b, 2]
-        ox = (i1 * ox + h * tx) / i1
-        oy = (i2 * oy + h * ty) / i2
-        oz = (i3 * oz + h * tz) / i3
-        wx, wy, wz = quat_rotate(w, x, y, z, ox, oy, oz)
-        body_angvel[b, 0] = wx
-        body_angvel[b, 1] = wy
-        body_angvel[b, 2] = wz
+    for b in prange(body_vel.shape[0]):
+        _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
+                   body_torque)
 
 
 @jit(inline="always", **JIT)
@@ -175,27 +191,51 @@ def _free_rotor(dt, w, x, y, z, p1, p2, p3, i1, i2, i3):
     return w * inv, x * inv, y * inv, z * inv, p1, p2, p3
 
 
+@jit(inline="always", **JIT)
+def _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia):
+    """Drift of body b over dt (the per-body part of `_drift`)."""
+    body_pos[b, 0] += dt * body_vel[b, 0]
+    body_pos[b, 1] += dt * body_vel[b, 1]
+    body_pos[b, 2] += dt * body_vel[b, 2]
+    w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
+    i1, i2, i3 = body_inertia[b, 0], body_inertia[b, 1], body_inertia[b, 2]
+    ox, oy, oz = quat_rotate_inv(w, x, y, z, body_angvel[b, 0], body_angvel[b, 1],
+                                 body_angvel[b, 2])
+    w, x, y, z, p1, p2, p3 = _free_rotor(dt, w, x, y, z, i1 * ox, i2 * oy, i3 * oz,
+                                         i1, i2, i3)
+    body_quat[b, 0] = w
+    body_quat[b, 1] = x
+    body_quat[b, 2] = y
+    body_quat[b, 3] = z
+    wx, wy, wz = quat_rotate(w, x, y, z, p1 / i1, p2 / i2, p3 / i3)
+    body_angvel[b, 0] = wx
+    body_angvel[b, 1] = wy
+    body_angvel[b, 2] = wz
+
+
 @jit(**PARALLEL_JIT)
 def _drift(dt, body_pos, body_vel, body_quat, body_angvel, body_inertia):
-    nb = body_pos.shape[0]
-    for b in prange(nb):
-        body_pos[b, 0] += dt * body_vel[b, 0]
-        body_pos[b, 1] += dt * body_vel[b, 1]
-        body_pos[b, 2] += dt * body_vel[b, 2]
-        w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
-        i1, i2, i3 = body_inertia[b, 0], body_inertia[b, 1], body_inertia[b, 2]
-        ox, oy, oz = quat_rotate_inv(w, x, y, z, body_angvel[b, 0], body_angvel[b, 1],
-                                     body_angvel[b, 2])
-        w, x, y, z, p1, p2, p3 = _free_rotor(dt, w, x, y, z, i1 * ox, i2 * oy, i3 * oz,
-                                             i1, i2, i3)
-        body_quat[b, 0] = w
-        body_quat[b, 1] = x
-        body_quat[b, 2] = y
-        body_quat[b, 3] = z
-        wx, wy, wz = quat_rotate(w, x, y, z, p1 / i1, p2 / i2, p3 / i3)
-        body_angvel[b, 0] = wx
-        body_angvel[b, 1] = wy
-        body_angvel[b, 2] = wz
+    for b in prange(body_pos.shape[0]):
+        _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
+
+
+@jit(inline="always", **JIT)
+def _wrap_body(b, period, z0, body_pos, body_first, sphere_pos):
+    """Body b back into [z0, z0 + period) with its spheres; returns 1 if it moved, else 0."""
+    z = body_pos[b, 2]
+    if not (z < z0 or z >= z0 + period):
+        return 0
+    shift = period * np.floor((z - z0) / period)
+    body_pos[b, 2] = z - shift
+    if body_pos[b, 2] >= z0 + period:  # round-off at the upper end
+        body_pos[b, 2] -= period
+        shift += period
+    elif body_pos[b, 2] < z0:
+        body_pos[b, 2] += period
+        shift -= period
+    for s in range(body_first[b], body_first[b + 1]):
+        sphere_pos[s, 2] -= shift
+    return 1
 
 
 @jit(**JIT)
@@ -205,19 +245,7 @@ def _wrap_bodies(period, z0, body_pos, body_first, sphere_pos):
     bodies moved. Serial: a compare per body, cheaper than a parallel launch."""
     moved = 0
     for b in range(body_pos.shape[0]):
-        z = body_pos[b, 2]
-        if z < z0 or z >= z0 + period:
-            shift = period * np.floor((z - z0) / period)
-            body_pos[b, 2] = z - shift
-            if body_pos[b, 2] >= z0 + period:  # round-off at the upper end
-                body_pos[b, 2] -= period
-                shift += period
-            elif body_pos[b, 2] < z0:
-                body_pos[b, 2] += period
-                shift -= period
-            for s in range(body_first[b], body_first[b + 1]):
-                sphere_pos[s, 2] -= shift
-            moved += 1
+        moved += _wrap_body(b, period, z0, body_pos, body_first, sphere_pos)
     return moved
 
 
