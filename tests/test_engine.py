@@ -361,3 +361,46 @@ def test_deep_wall_overlap_is_a_clear_error():
     st = build_state(RigidTemplate.sphere(1e-3, 489.0), [[0, 0, 0.3e-3]], materials=0)
     with pytest.raises(SimulationError, match="at the start: body 0 overlaps a neighbour or a wall by 70%"):
         Engine(st, TABLE, [W.plane((0, 0, 0), (0, 0, 1), "304")])
+
+
+def test_fused_first_half_step_matches_the_separate_kernels_bit_for_bit():
+    # two 2-sphere clumps near the periodic boundary, one of them about to leave it: the fused
+    # loop (kick, drift, positions, wrap, skin check) against the kernels one after the other
+    from dem_core import neighbours
+    from dem_core import rigid_body as rb
+    from dem_core.engine import _kick_drift_place
+    from dem_core.mass_properties import rigid_template
+    r, L = 1e-3, 0.02
+    tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, 0.7 * r]),
+                         489.0)
+    rng = np.random.default_rng(11)
+    q = rng.normal(size=(2, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    pos = np.array([[0.0, 0.0, L - 1e-6], [2.5 * r, 0.0, 0.5 * L]])
+    force, torque = rng.normal(0, 1e-3, (2, 3)), rng.normal(0, 1e-7, (2, 3))
+    h, dt, half_skin = 5e-5, 1e-4, 0.2 * r
+    runs = []
+    for fused in (True, False):
+        st = build_state(tpl, pos, quaternions=q, velocities=[[0, 0, 3.0], [0.01, 0, 0]],
+                         angular_velocities=[[3.0, -2.0, 40.0], [0.0, 5.0, 0.0]], materials=0)
+        ref = st.sphere_pos.copy()
+        args = (st.body_pos, st.body_vel, st.body_quat, st.body_angvel)
+        if fused:
+            far = _kick_drift_place(h, dt, L, 0.0, half_skin, *args, st.body_mass,
+                                    st.body_inertia, force, torque, st.body_first,
+                                    st.sphere_local, st.sphere_pos, ref)
+            moved = None
+        else:
+            rb._kick(h, st.body_vel, st.body_angvel, st.body_quat, st.body_mass, st.body_inertia,
+                     force, torque)
+            rb._drift(dt, *args, st.body_inertia)
+            rb._sphere_positions(st.body_pos, st.body_quat, st.body_first, st.sphere_local,
+                                 st.sphere_pos)
+            moved = rb._wrap_bodies(L, 0.0, st.body_pos, st.body_first, st.sphere_pos)
+            far = neighbours._needs_rebuild(st.sphere_pos, ref, half_skin, L)
+        runs.append((far, moved, [a.copy() for a in (*args, st.sphere_pos)]))
+    (far_f, _, fused), (far_s, moved, separate) = runs
+    assert moved == 1 and fused[0][0, 2] < 1e-3     # clump 0 crossed z = L and was wrapped
+    assert far_s and far_f == 2                     # both spheres of clump 0 moved > half skin
+    for a, b in zip(fused, separate):
+        assert np.array_equal(a, b)
