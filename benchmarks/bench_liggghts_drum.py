@@ -217,9 +217,8 @@ def _cpu_s(pid):
 
 # ---------------------------------------------------------------------------------------------
 # seedcal
-def seedcal_timing(cfg_sets, steps, threads):
-    """Fill, spin up, then time `steps` steps for each thread count (this process's layer)."""
-    import numba
+def filled_engine(cfg_sets):
+    """The case's bed filled, settled and spun up to full speed: (engine, its config, wall s)."""
     from dataclasses import replace
     from dem_core import simulate as S
     from dem_core.filling import insert_bodies, particle_templates
@@ -251,7 +250,15 @@ def seedcal_timing(cfg_sets, steps, threads):
         eng.walls.omega[...] = full * min(1.0, (k + every) / spin)
         eng.run(min(every, spin - k))
     eng.walls.omega[...] = full
-    fill_wall = time.perf_counter() - t0
+    return eng, ecfg, time.perf_counter() - t0
+
+
+def seedcal_timing(cfg_sets, steps, threads):
+    """Fill, spin up, then time `steps` steps for each thread count (this process's layer)."""
+    import numba
+    from dataclasses import replace
+    eng, ecfg, fill_wall = filled_engine(cfg_sets)
+    state = eng.state
     rows = []
     for th in threads:
         eng.config = replace(ecfg, threads=th)
@@ -263,7 +270,7 @@ def seedcal_timing(cfg_sets, steps, threads):
                      "sphere_steps_per_s": state.n_spheres * steps / wall,
                      "sphere_steps_per_cpu_s": state.n_spheres * steps / cpu,
                      "layer": numba.threading_layer() if th > 1 else "serial"})
-    return {"n_spheres": state.n_spheres, "n_bodies": state.n_bodies, "dt_s": dt, "fill_wall_s": fill_wall,
+    return {"n_spheres": state.n_spheres, "n_bodies": state.n_bodies, "dt_s": eng.dt_s, "fill_wall_s": fill_wall,
             "rows": rows, "profile": profile(eng, steps, threads)}
 
 

@@ -1,0 +1,104 @@
+"""Benchmark: the neighbour-list skin against the cost of a drum step (issue 5, speed).
+
+The skin trades neighbour-list rebuilds (fewer with a larger skin) against pairs in the list
+(more with a larger skin: each is visited every step, touching or not). It changes no result:
+a pair that is not touching adds +0.0 to its body's sums, so the trajectory is the same bits
+for any skin (tests/test_engine.py::test_results_identical_for_thread_counts_and_neighbour_skins).
+This benchmark fills a case of `bench_liggghts_drum.py` once (the same bed, filled, settled and
+spun up to full speed), then from that same state runs ``--steps`` steps for each skin (a
+multiple of the smallest sphere radius, as `dem_core.engine.EngineConfig.skin_m` defaults to)
+and thread count, and prints sphere-steps per second, the rebuilds, the pairs in the list and
+each rate's ratio to the engine's default skin measured in the same run.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_skin.py --cases c d --skins 0.4 0.8 1.2 1.6 2.4
+    .venv/bin/python benchmarks/bench_skin.py --cases a --steps 500 --threads 1
+
+Wall time with 2 threads (the 2-core goal), CPU time with one; run it on an idle machine.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import sys
+import time
+from dataclasses import replace
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_liggghts_drum import CASES, case_config, filled_engine  # noqa: E402
+from machine_info import describe  # noqa: E402
+
+
+def default_skin_factor() -> float:
+    """The engine's default skin as a multiple of the smallest sphere radius (from the engine)."""
+    import numpy as np
+    from dem_core.engine import Engine, EngineConfig
+    from dem_core.materials import InteractionTable
+    from dem_core.state import RigidTemplate, build_state
+    r = 1e-3
+    st = build_state(RigidTemplate.sphere(r, 489.0), np.array([[0.0, 0.0, 0.0]]), materials=0)
+    return Engine(st, InteractionTable.default(), (), EngineConfig(gravity_m_s2=(0, 0, 0))).skin_m / r
+
+
+def time_skins(eng, skins, steps, threads):
+    """Rows of {skin_factor, threads, sphere_steps_per_s, rebuilds, pairs} from one state."""
+    import numba
+    r_min = float(eng.state.sphere_radius.min())
+    rows = []
+    for f in skins:
+        for th in threads:
+            e = copy.deepcopy(eng)  # the same state for every skin and thread count
+            e.skin_m = f * r_min
+            e._rebuild()
+            e.config = replace(e.config, threads=th)
+            e.run(5)  # thread pool start, first touches
+            r0, pairs = e.rebuilds, []
+            clock = time.process_time if th == 1 else time.perf_counter
+            t0 = clock()
+            e.run(steps, observers=[(max(1, steps // 20), lambda x: pairs.append(x.pairs.shape[0]))])
+            dt = clock() - t0
+            rows.append({"skin_factor": f, "skin_m": f * r_min, "threads": th,
+                         "sphere_steps_per_s": e.state.n_spheres * steps / dt,
+                         "rebuilds": e.rebuilds - r0, "pairs": sum(pairs) / len(pairs),
+                         "layer": numba.threading_layer() if th > 1 else "serial"})
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="+", default=["c", "d"], choices=list(CASES))
+    ap.add_argument("--skins", type=float, nargs="+", default=[0.4, 0.8, 1.2, 1.6, 2.4],
+                    help="skins as multiples of the smallest sphere radius")
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--fill-s", type=float, default=0.25)
+    ap.add_argument("--spin-up-s", type=float, default=0.05)
+    args = ap.parse_args(argv)
+    base = default_skin_factor()
+    skins = sorted(set(args.skins) | {base})
+    print("command:", " ".join([os.path.relpath(sys.executable)] + sys.argv))
+    print("machine:", describe())
+    print(f"engine default skin: {base:g} x the smallest sphere radius; CPU time at 1 thread, wall at more")
+    print(f"{'case':4s} {'skin/r_min':>10s} {'skin [mm]':>9s} {'threads':>7s} {'sphere-steps/s':>14s} "
+          f"{'vs default':>10s} {'rebuilds':>8s} {'pairs':>8s}")
+    for name in args.cases:
+        cfg = case_config(name, args.fill_s, args.spin_up_s)
+        sets = [f"{k}={json.dumps(v)}" for k, v in cfg.values.items()
+                if k not in ("description", "simplifies")]
+        eng, _, fill_s = filled_engine(sets)
+        rows = time_skins(eng, skins, args.steps, args.threads)
+        ref = {r["threads"]: r["sphere_steps_per_s"] for r in rows if r["skin_factor"] == base}
+        for r in rows:
+            print(f"{name:4s} {r['skin_factor']:10.2f} {1e3 * r['skin_m']:9.3f} {r['threads']:7d} "
+                  f"{r['sphere_steps_per_s']:14.4g} {r['sphere_steps_per_s'] / ref[r['threads']]:10.2f} "
+                  f"{r['rebuilds']:8d} {r['pairs']:8.0f}", flush=True)
+        print(f"{name:4s} ({CASES[name][0]}; {eng.state.n_spheres} spheres, {eng.state.n_bodies} bodies, "
+              f"fill + spin-up {fill_s:.0f} s, {args.steps} steps each)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
