@@ -53,19 +53,23 @@ from seedcal.errors import InputError
 __all__ = ["compute_forces", "PAIR_OUT_COLUMNS"]
 
 # pair_out columns: force on i (0:3), torque on body i (3:6), torque on body j (6:9),
-# overlap delta [m] (9; 0 when not touching), delta / smaller radius (10)
+# overlap delta [m] (9; 0 when not touching), delta / smaller radius (10). The kernel writes
+# only column 9 of a pair that is not touching (fewer stores per step); the other columns of
+# such a row are stale, so read them where column 9 > 0 (`compute_forces` returns zeros there).
 PAIR_OUT_COLUMNS = 11
 
 
 @jit(**JIT)
 def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz,
-                     lever_i, lever_j, r_eff, cdt_lever):
+                     lever2_i, lever2_j, r_eff, cdt_lever):
     """Rolling-friction torques (on body i, on body j) [N m] of one contact, by model id.
 
     EDEM standard: each body's own w and lever (centre of mass -> contact point), |F_n| with
     damping; EDEM RVD: lever R* (= r against a wall), the same vector on both; LIGGGHTS CDT:
     elastic F_n, lever `cdt_lever`
     (R* for pairs, r - delta/2 against a wall), w_i - w_j, opposite on j.
+    lever2_i, lever2_j are the squared EDEM-standard levers: their square roots are taken here,
+    only for the model that uses them (two square roots per contact fewer for the others).
     (`dem_core.contact.rolling` has the formulas and sources.) A wall is side j with w_j = 0.
     """
     if model == ROLLING_CDT:
@@ -76,8 +80,8 @@ def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy
         tx, ty, tz = edem_rvd_torque(mu_r, abs(fn), r_eff, nx, ny, nz,
                                      wix, wiy, wiz, wjx, wjy, wjz)
         return tx, ty, tz, tx, ty, tz
-    tix, tiy, tiz = edem_standard_torque(mu_r, abs(fn), lever_i, wix, wiy, wiz)
-    tjx, tjy, tjz = edem_standard_torque(mu_r, abs(fn), lever_j, wjx, wjy, wjz)
+    tix, tiy, tiz = edem_standard_torque(mu_r, abs(fn), np.sqrt(lever2_i), wix, wiy, wiz)
+    tjx, tjy, tjz = edem_standard_torque(mu_r, abs(fn), np.sqrt(lever2_j), wjx, wjy, wjz)
     return tix, tiy, tiz, tjx, tjy, tjz
 
 
@@ -113,10 +117,10 @@ def _forces(dt, kick_h, gx, gy, gz, period,
         delta = ri + rj - dist
         if delta <= 0.0 or dist < MIN_NORMAL_LENGTH:
             # not touching: the contact is over, its spring is forgotten (as in LIGGGHTS)
+            # (only the overlap column: the body loop reads the rest of a row where it is > 0)
             for c in range(3):
                 pair_hist[k, c] = 0.0
-            for c in range(PAIR_OUT_COLUMNS):
-                pair_out[k, c] = 0.0
+            pair_out[k, 9] = 0.0
             continue
         nx = dx / dist
         ny = dy / dist
@@ -154,11 +158,9 @@ def _forces(dt, kick_h, gx, gy, gz, period,
         pair_hist[k, 0] = sx
         pair_hist[k, 1] = sy
         pair_hist[k, 2] = sz
-        lever_i = np.sqrt(aix * aix + aiy * aiy + aiz * aiz)
-        lever_j = np.sqrt(ajx * ajx + ajy * ajy + ajz * ajz)
         tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
             rolling_model, mu_r[mi, mj], fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz,
-            lever_i, lever_j, r_eff, r_eff)
+            aix * aix + aiy * aiy + aiz * aiz, ajx * ajx + ajy * ajy + ajz * ajz, r_eff, r_eff)
         pair_out[k, 0] = fx
         pair_out[k, 1] = fy
         pair_out[k, 2] = fz
@@ -186,9 +188,12 @@ def _forces(dt, kick_h, gx, gy, gz, period,
         deepest = 0.0
         for e in range(pair_first[b], pair_first[b + 1]):
             k = pair_index[e]
-            if pair_out[k, 9] > 0.0:
-                touching += 1
-                deepest = max(deepest, pair_out[k, 10])
+            # pairs not touching are skipped, not summed as zeros: the same bits, since a sum
+            # that starts at +0.0 is never -0.0, and x + 0.0 == x for every other x
+            if pair_out[k, 9] <= 0.0:
+                continue
+            touching += 1
+            deepest = max(deepest, pair_out[k, 10])
             if pair_side[e] > 0:
                 fbx += pair_out[k, 0]
                 fby += pair_out[k, 1]
@@ -240,12 +245,12 @@ def _forces(dt, kick_h, gx, gy, gz, period,
                 wall_hist[s, w, 0] = sx
                 wall_hist[s, w, 1] = sy
                 wall_hist[s, w, 2] = sz
-                lever = np.sqrt(ax * ax + ay * ay + az * az)
+                lever2 = ax * ax + ay * ay + az * az
                 # the wall is side j with zero angular velocity (EDEM and LIGGGHTS use the
                 # particle's own angular velocity against a wall); CDT lever r - delta/2
                 tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
                     rolling_model, mu_r[matb, mw], fn, fn_el, nx, ny, nz, wbx, wby, wbz,
-                    0.0, 0.0, 0.0, lever, lever, r, r - 0.5 * delta)
+                    0.0, 0.0, 0.0, lever2, lever2, r, r - 0.5 * delta)
                 fbx += fx
                 fby += fy
                 fbz += fz
