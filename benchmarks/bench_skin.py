@@ -43,27 +43,32 @@ def default_skin_factor() -> float:
     return Engine(st, InteractionTable.default(), (), EngineConfig(gravity_m_s2=(0, 0, 0))).skin_m / r
 
 
-def time_skins(eng, skins, steps, threads):
-    """Rows of {skin_factor, threads, sphere_steps_per_s, rebuilds, pairs} from one state."""
+def time_skins(eng, skins, steps, threads, methods=("bodies",)):
+    """Rows of {skin_factor, method, threads, sphere_steps_per_s, rebuilds, pairs, rebuild_us}
+    from one state (rebuild_us: the mean wall time of one neighbour-list rebuild)."""
     import numba
     r_min = float(eng.state.sphere_radius.min())
     rows = []
-    for f in skins:
-        for th in threads:
-            e = copy.deepcopy(eng)  # the same state for every skin and thread count
-            e.skin_m = f * r_min
+    for f, method, th in [(f, m, t) for f in skins for m in methods for t in threads]:
+        e = copy.deepcopy(eng)  # the same state for every skin, search and thread count
+        e.skin_m = f * r_min
+        e.config = replace(e.config, threads=th, neighbour_method=method)
+        numba.set_num_threads(th)
+        t0 = time.perf_counter()
+        for _ in range(3):
             e._rebuild()
-            e.config = replace(e.config, threads=th)
-            e.run(5)  # thread pool start, first touches
-            r0, pairs = e.rebuilds, []
-            clock = time.process_time if th == 1 else time.perf_counter
-            t0 = clock()
-            e.run(steps, observers=[(max(1, steps // 20), lambda x: pairs.append(x.pairs.shape[0]))])
-            dt = clock() - t0
-            rows.append({"skin_factor": f, "skin_m": f * r_min, "threads": th,
-                         "sphere_steps_per_s": e.state.n_spheres * steps / dt,
-                         "rebuilds": e.rebuilds - r0, "pairs": sum(pairs) / len(pairs),
-                         "layer": numba.threading_layer() if th > 1 else "serial"})
+        rebuild_us = 1e6 * (time.perf_counter() - t0) / 3
+        e.run(5)  # thread pool start, first touches
+        r0, pairs = e.rebuilds, []
+        clock = time.process_time if th == 1 else time.perf_counter
+        t0 = clock()
+        e.run(steps, observers=[(max(1, steps // 20), lambda x: pairs.append(x.pairs.shape[0]))])
+        dt = clock() - t0
+        rows.append({"skin_factor": f, "skin_m": f * r_min, "method": method, "threads": th,
+                     "sphere_steps_per_s": e.state.n_spheres * steps / dt,
+                     "rebuilds": e.rebuilds - r0, "pairs": sum(pairs) / len(pairs),
+                     "rebuild_us": rebuild_us,
+                     "layer": numba.threading_layer() if th > 1 else "serial"})
     return rows
 
 
@@ -72,6 +77,8 @@ def main(argv=None):
     ap.add_argument("--cases", nargs="+", default=["c", "d"], choices=list(CASES))
     ap.add_argument("--skins", type=float, nargs="+", default=[0.4, 0.8, 1.2, 1.6, 2.4],
                     help="skins as multiples of the smallest sphere radius")
+    ap.add_argument("--methods", nargs="+", default=["bodies", "spheres"], choices=["bodies", "spheres"],
+                    help="neighbour searches (EngineConfig.neighbour_method)")
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--fill-s", type=float, default=0.25)
@@ -82,19 +89,22 @@ def main(argv=None):
     print("command:", " ".join([os.path.relpath(sys.executable)] + sys.argv))
     print("machine:", describe())
     print(f"engine default skin: {base:g} x the smallest sphere radius; CPU time at 1 thread, wall at more")
-    print(f"{'case':4s} {'skin/r_min':>10s} {'skin [mm]':>9s} {'threads':>7s} {'sphere-steps/s':>14s} "
-          f"{'vs default':>10s} {'rebuilds':>8s} {'pairs':>8s}")
+    print(f"{'case':4s} {'skin/r_min':>10s} {'skin [mm]':>9s} {'search':>7s} {'threads':>7s} "
+          f"{'sphere-steps/s':>14s} {'vs default':>10s} {'rebuilds':>8s} {'pairs':>8s} {'rebuild [us]':>12s}")
     for name in args.cases:
         cfg = case_config(name, args.fill_s, args.spin_up_s)
         sets = [f"{k}={json.dumps(v)}" for k, v in cfg.values.items()
                 if k not in ("description", "simplifies")]
         eng, _, fill_s = filled_engine(sets)
-        rows = time_skins(eng, skins, args.steps, args.threads)
-        ref = {r["threads"]: r["sphere_steps_per_s"] for r in rows if r["skin_factor"] == base}
+        rows = time_skins(eng, skins, args.steps, args.threads, args.methods)
+        # the baseline: the engine's defaults (skin and search), same state, same run
+        ref = {r["threads"]: r["sphere_steps_per_s"] for r in rows
+               if r["skin_factor"] == base and r["method"] == eng.config.neighbour_method}
         for r in rows:
-            print(f"{name:4s} {r['skin_factor']:10.2f} {1e3 * r['skin_m']:9.3f} {r['threads']:7d} "
-                  f"{r['sphere_steps_per_s']:14.4g} {r['sphere_steps_per_s'] / ref[r['threads']]:10.2f} "
-                  f"{r['rebuilds']:8d} {r['pairs']:8.0f}", flush=True)
+            vs = f"{r['sphere_steps_per_s'] / ref[r['threads']]:10.2f}" if r["threads"] in ref else f"{'':>10s}"
+            print(f"{name:4s} {r['skin_factor']:10.2f} {1e3 * r['skin_m']:9.3f} {r['method']:>7s} {r['threads']:7d} "
+                  f"{r['sphere_steps_per_s']:14.4g} {vs} {r['rebuilds']:8d} {r['pairs']:8.0f} "
+                  f"{r['rebuild_us']:12.0f}", flush=True)
         print(f"{name:4s} ({CASES[name][0]}; {eng.state.n_spheres} spheres, {eng.state.n_bodies} bodies, "
               f"fill + spin-up {fill_s:.0f} s, {args.steps} steps each)", flush=True)
     return 0

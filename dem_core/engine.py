@@ -96,6 +96,8 @@ class EngineConfig:
             (`dem_core.timestep.recommend_time_step` with `safety`).
         gravity_m_s2 (tuple): gravitational acceleration [m/s^2].
         skin_m (float | None): neighbour-list skin [m]; None: 0.4 x the smallest sphere radius.
+        neighbour_method (str): ``bodies`` (default) or ``spheres``, the search of
+            `dem_core.neighbours.build_neighbour_list` (the same list either way).
         rolling_model (str): ``edem_standard`` (default, as the study's EDEM), ``edem_rvd``, ``cdt``.
         tangential_limit (str): ``truncate_spring`` (LIGGGHTS 3.8, default) or ``total_force``.
         clip_attractive (bool): clip the damped normal force at zero (default False: the
@@ -119,6 +121,7 @@ class EngineConfig:
     dt_s: float | None = None
     gravity_m_s2: tuple = (0.0, 0.0, -9.81)
     skin_m: float | None = None
+    neighbour_method: str = "bodies"
     rolling_model: str = "edem_standard"
     tangential_limit: str = "truncate_spring"
     clip_attractive: bool = False
@@ -141,6 +144,8 @@ class EngineConfig:
             raise InputError(f"dt_s: must be a finite time step > 0 [s], got {self.dt_s!r}")
         if self.skin_m is not None and not (math.isfinite(self.skin_m) and self.skin_m > 0):
             raise InputError(f"skin_m: must be > 0 [m], got {self.skin_m!r}")
+        if self.neighbour_method not in ("bodies", "spheres"):
+            raise InputError(f"neighbour_method: {self.neighbour_method!r} is not one of bodies, spheres")
         if self.rolling_model not in ROLLING_MODELS:
             raise InputError(f"rolling_model: {self.rolling_model!r} is not one of {', '.join(ROLLING_MODELS)}")
         if self.tangential_limit not in TANGENTIAL_LIMITS:
@@ -340,7 +345,8 @@ class Engine:
 
     # ---- neighbour list
     def _rebuild(self):
-        nl = neighbours.build_neighbour_list(self.state, self.skin_m, period=self.period)
+        nl = neighbours.build_neighbour_list(self.state, self.skin_m, self.config.neighbour_method,
+                                             period=self.period)
         # tangential springs of pairs still in the list are carried over by their sorted keys
         self.pair_history = neighbours.remap_history(self.pairs, self.pair_history, nl.pairs)
         self.neighbour_list = nl

@@ -315,10 +315,11 @@ def test_results_identical_for_thread_counts_and_neighbour_skins():
     table = TABLE.scale_shear_modulus(value=1e6)
     finals = []
     vel = rng.normal(0, 0.5, pos.shape) + [0, 0, -0.5]
-    for threads, skin in ((1, 0.4 * r), (2, 0.4 * r), (1, 0.05 * r)):
+    for threads, skin, search in ((1, 0.4 * r, "bodies"), (2, 0.4 * r, "bodies"),
+                                  (1, 0.05 * r, "bodies"), (2, 1.5 * r, "spheres")):
         st = build_state(tpl, pos, quaternions=q, velocities=vel, materials=0)
         eng = Engine(st, table, [W.plane((0, 0, 0), (0, 0, 1), "304")],
-                     EngineConfig(threads=threads, skin_m=skin, dt_s=2e-6))
+                     EngineConfig(threads=threads, skin_m=skin, dt_s=2e-6, neighbour_method=search))
         seen = []
         # few steps: on a loaded machine every 2-thread parallel region waits for a core
         eng.run(1000, observers=[(20, lambda e: seen.append(int(e.contacts.sum())))])
@@ -327,6 +328,8 @@ def test_results_identical_for_thread_counts_and_neighbour_skins():
     assert finals[2][2] > finals[0][2] + 5    # the small skin rebuilt the list many more times
     for other in finals[1:]:
         assert np.array_equal(finals[0][0], other[0]) and np.array_equal(finals[0][1], other[1])
+    with pytest.raises(InputError, match="neighbour_method"):
+        EngineConfig(neighbour_method="cells")
 
 
 def test_rolling_sphere_decelerates_at_the_closed_form_rate():
