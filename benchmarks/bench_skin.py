@@ -32,17 +32,6 @@ from bench_liggghts_drum import CASES, case_config, filled_engine  # noqa: E402
 from machine_info import describe  # noqa: E402
 
 
-def default_skin_factor() -> float:
-    """The engine's default skin as a multiple of the smallest sphere radius (from the engine)."""
-    import numpy as np
-    from dem_core.engine import Engine, EngineConfig
-    from dem_core.materials import InteractionTable
-    from dem_core.state import RigidTemplate, build_state
-    r = 1e-3
-    st = build_state(RigidTemplate.sphere(r, 489.0), np.array([[0.0, 0.0, 0.0]]), materials=0)
-    return Engine(st, InteractionTable.default(), (), EngineConfig(gravity_m_s2=(0, 0, 0))).skin_m / r
-
-
 def time_skins(eng, skins, steps, threads, methods=("bodies",)):
     """Rows of {skin_factor, method, threads, sphere_steps_per_s, rebuilds, pairs, rebuild_us}
     from one state (rebuild_us: the mean wall time of one neighbour-list rebuild)."""
@@ -84,11 +73,10 @@ def main(argv=None):
     ap.add_argument("--fill-s", type=float, default=0.25)
     ap.add_argument("--spin-up-s", type=float, default=0.05)
     args = ap.parse_args(argv)
-    base = default_skin_factor()
-    skins = sorted(set(args.skins) | {base})
     print("command:", " ".join([os.path.relpath(sys.executable)] + sys.argv))
     print("machine:", describe())
-    print(f"engine default skin: {base:g} x the smallest sphere radius; CPU time at 1 thread, wall at more")
+    print("CPU time at 1 thread, wall at more; 'vs default': against the engine's default skin and "
+          "search for the case, same state, same run")
     print(f"{'case':4s} {'skin/r_min':>10s} {'skin [mm]':>9s} {'search':>7s} {'threads':>7s} "
           f"{'sphere-steps/s':>14s} {'vs default':>10s} {'rebuilds':>8s} {'pairs':>8s} {'rebuild [us]':>12s}")
     for name in args.cases:
@@ -96,10 +84,14 @@ def main(argv=None):
         sets = [f"{k}={json.dumps(v)}" for k, v in cfg.values.items()
                 if k not in ("description", "simplifies")]
         eng, _, fill_s = filled_engine(sets)
-        rows = time_skins(eng, skins, args.steps, args.threads, args.methods)
-        # the baseline: the engine's defaults (skin and search), same state, same run
+        # the baseline: the engine's defaults for this case (skin and search)
+        base = eng.skin_m / float(eng.state.sphere_radius.min())
+        search = eng._auto_search if eng.config.neighbour_method == "auto" else eng.config.neighbour_method
+        print(f"{name:4s} engine default: skin {base:g} x the smallest sphere radius, {search} search")
+        rows = time_skins(eng, sorted(set(args.skins) | {base}), args.steps, args.threads,
+                          sorted(set(args.methods) | {search}))
         ref = {r["threads"]: r["sphere_steps_per_s"] for r in rows
-               if r["skin_factor"] == base and r["method"] == eng.config.neighbour_method}
+               if r["skin_factor"] == base and r["method"] == search}
         for r in rows:
             vs = f"{r['sphere_steps_per_s'] / ref[r['threads']]:10.2f}" if r["threads"] in ref else f"{'':>10s}"
             print(f"{name:4s} {r['skin_factor']:10.2f} {1e3 * r['skin_m']:9.3f} {r['method']:>7s} {r['threads']:7d} "

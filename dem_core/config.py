@@ -40,3 +40,14 @@ TIME_STEP_SAFETY = 0.2
 # parallel region costs a thread wake-up (measured ~5 us/step serial against 25-200 us/step
 # with 2 threads for one sphere on a loaded 2-core machine), which only pays off for large N.
 PARALLEL_MIN_SPHERES = 4096
+
+# Neighbour-list skin, as a multiple of the smallest sphere radius (EngineConfig.skin_m=None),
+# and the search for clumps (EngineConfig.neighbour_method="auto"). The skin changes no result
+# bit, only the balance of list rebuilds against pairs visited per step. Measured with
+# benchmarks/bench_skin.py on the drum cases of bench_liggghts_drum.py, 2 idle cores, 2026-12-12
+# (benchmarks/results/skin_2core.txt; rates relative to the former 0.4 with the body search):
+# 32-sphere seeds, 0.8 with the sphere search 1.12-1.14 (1.2: 1.02, 2.4: 0.53); 8-sphere seeds,
+# 0.8 with the sphere search 1.61-1.64 (the body search's rebuild took 3x longer there); 4 mm
+# spheres, 0.4 best (0.8: 0.95-0.97), the two searches equal within noise.
+SKIN_FACTOR_SPHERES = 0.4
+SKIN_FACTOR_CLUMPS = 0.8

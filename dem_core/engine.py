@@ -62,7 +62,8 @@ from numba import jit, prange
 from dem_core import walls as W
 import numba
 
-from dem_core.config import JIT, PARALLEL_JIT, PARALLEL_MIN_SPHERES, TIME_STEP_SAFETY
+from dem_core.config import (JIT, PARALLEL_JIT, PARALLEL_MIN_SPHERES, SKIN_FACTOR_CLUMPS,
+                             SKIN_FACTOR_SPHERES, TIME_STEP_SAFETY)
 from dem_core.contact.hertz_mindlin import LIMIT_TOTAL_FORCE, LIMIT_TRUNCATE_SPRING
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
@@ -95,9 +96,14 @@ class EngineConfig:
         dt_s (float | None): time step [s]; None takes the recommended one
             (`dem_core.timestep.recommend_time_step` with `safety`).
         gravity_m_s2 (tuple): gravitational acceleration [m/s^2].
-        skin_m (float | None): neighbour-list skin [m]; None: 0.4 x the smallest sphere radius.
-        neighbour_method (str): ``bodies`` (default) or ``spheres``, the search of
+        skin_m (float | None): neighbour-list skin [m]; None: the measured default,
+            `dem_core.config.SKIN_FACTOR_SPHERES` (0.4) x the smallest sphere radius for
+            single spheres, `SKIN_FACTOR_CLUMPS` (0.8) x it when some body has several spheres.
+        neighbour_method (str): ``auto`` (default: ``spheres`` when some body has several
+            spheres, else ``bodies``, as measured), ``bodies`` or ``spheres``, the search of
             `dem_core.neighbours.build_neighbour_list` (the same list either way).
+            Neither setting changes a result bit (a pair not touching adds nothing), only
+            the speed.
         rolling_model (str): ``edem_standard`` (default, as the study's EDEM), ``edem_rvd``, ``cdt``.
         tangential_limit (str): ``truncate_spring`` (LIGGGHTS 3.8, default) or ``total_force``.
         clip_attractive (bool): clip the damped normal force at zero (default False: the
@@ -121,7 +127,7 @@ class EngineConfig:
     dt_s: float | None = None
     gravity_m_s2: tuple = (0.0, 0.0, -9.81)
     skin_m: float | None = None
-    neighbour_method: str = "bodies"
+    neighbour_method: str = "auto"
     rolling_model: str = "edem_standard"
     tangential_limit: str = "truncate_spring"
     clip_attractive: bool = False
@@ -144,8 +150,9 @@ class EngineConfig:
             raise InputError(f"dt_s: must be a finite time step > 0 [s], got {self.dt_s!r}")
         if self.skin_m is not None and not (math.isfinite(self.skin_m) and self.skin_m > 0):
             raise InputError(f"skin_m: must be > 0 [m], got {self.skin_m!r}")
-        if self.neighbour_method not in ("bodies", "spheres"):
-            raise InputError(f"neighbour_method: {self.neighbour_method!r} is not one of bodies, spheres")
+        if self.neighbour_method not in ("auto", "bodies", "spheres"):
+            raise InputError(f"neighbour_method: {self.neighbour_method!r} is not one of auto, "
+                             f"bodies, spheres")
         if self.rolling_model not in ROLLING_MODELS:
             raise InputError(f"rolling_model: {self.rolling_model!r} is not one of {', '.join(ROLLING_MODELS)}")
         if self.tangential_limit not in TANGENTIAL_LIMITS:
@@ -279,8 +286,13 @@ class Engine:
         self.wall_defs = tuple(walls)
         ns, nb = state.n_spheres, state.n_bodies
         self.gravity = np.array(self.config.gravity_m_s2, dtype=float)
+        # measured defaults (benchmarks/bench_skin.py; dem_core.config): clumps move their
+        # spheres further per rebuild interval than spheres do, so a wider skin pays off there
+        clumps = ns > nb
+        factor = SKIN_FACTOR_CLUMPS if clumps else SKIN_FACTOR_SPHERES
         self.skin_m = float(self.config.skin_m if self.config.skin_m is not None
-                            else 0.4 * state.sphere_radius.min())
+                            else factor * state.sphere_radius.min())
+        self._auto_search = "spheres" if clumps else "bodies"
         self.period = neighbours.check_period(self.config.period_z_m, state, self.skin_m,
                                               "period_z_m")
         self.period_origin = self.config.period_origin_m
@@ -345,7 +357,9 @@ class Engine:
 
     # ---- neighbour list
     def _rebuild(self):
-        nl = neighbours.build_neighbour_list(self.state, self.skin_m, self.config.neighbour_method,
+        method = self.config.neighbour_method
+        nl = neighbours.build_neighbour_list(self.state, self.skin_m,
+                                             self._auto_search if method == "auto" else method,
                                              period=self.period)
         # tangential springs of pairs still in the list are carried over by their sorted keys
         self.pair_history = neighbours.remap_history(self.pairs, self.pair_history, nl.pairs)
