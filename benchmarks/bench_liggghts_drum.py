@@ -87,17 +87,38 @@ earlier case-c row at 2 cores (1.90) was against a LIGGGHTS bed of 472 seeds; wi
 1.56 (LIGGGHTS' rate hardly changed, 6.57e6 -> 6.53e6; seedcal's 2-thread rate varies between
 runs, 1.02e7-1.25e7).
 
-Where the time goes (the ``profile`` lines; us per step, one thread in CPU time): spheres, case
+Where the time went then (the ``profile`` lines; us per step, one thread in CPU time): spheres, case
 a, 1242 = contact forces 941 (76 %) + rebuilds 12 + the rest 290; case b, 7480 = forces 6991
 (93 %) + rebuilds 85 + rest 404. Seeds: case c, forces 467 of 704, rebuilds 397 (14 in 1000
 steps); case d, 1265 = forces 558 (44 %) + rebuilds 545 (43 %, 12 in 1000 steps) + rest 162.
-So on spheres the per-pair contact maths is the cost; on seeds the neighbour rebuilds are as
-large as the forces (their skin, 0.4 of the smallest sphere radius, is small for a 32-sphere
-clump's motion). With two threads the forces scale by 1.6-2.1x but the rest does not (case a:
-290 -> 454 us, case b: 404 -> 2119): the four small parallel regions of a step (two kicks, the
-drift, the sphere positions) cost more in fork and join than they save; fusing them into one
-region is the next step. The profile subtracts separately timed force calls and rebuilds from
-the whole step, so its "rest" is approximate (case c, one thread, came out negative).
+With two threads the forces scaled by 1.6-2.1x but the rest did not (case a: 290 -> 454 us,
+case b: 404 -> 2119).
+
+Since then (same day, same idle VM, the same command; benchmarks/results/
+liggghts_drum_speed_2core_fused.txt): the integration runs as one parallel loop per step
+(kick, drift, sphere positions, periodic wrap and skin check fused; the second kick inside the
+force kernel's body loop: 3 parallel regions per step instead of 6), the force kernel skips
+the rolling levers' square roots where the model does not use them and no longer sums or
+zeroes pairs that are not touching, and clumps get the measured neighbour defaults (skin 0.8 x
+the smallest sphere radius and the sphere search; benchmarks/bench_skin.py). None of it changes
+a result bit. Sphere-steps per second:
+
+====  =====  =============  =============  =====  =============  =============  =====
+case  N      LIGGGHTS 1     seedcal 1      ratio  LIGGGHTS 2     seedcal 2      ratio
+====  =====  =============  =============  =====  =============  =============  =====
+a     3164   3.41e6         2.22e6         0.65   6.41e6         3.57e6         0.56
+b     15820  2.92e6         2.07e6         0.71   5.92e6         3.30e6         0.56
+c     4664   4.75e6         9.02e6         1.90   7.20e6         1.40e7         1.94
+d     18656  5.88e6         1.62e7         2.76   8.64e6         2.48e7         2.87
+====  =====  =============  =============  =====  =============  =============  =====
+
+Seeds gained (c: 1.56 -> 1.94 on 2 cores, d: 2.64 -> 2.87; d's rebuilds fell from 545 to 257
+us/step on one thread); spheres did not (a: 2.45e6 -> 2.22e6 on one thread, within this VM's
+run-to-run spread, and this run's LIGGGHTS on 2 ranks was faster on b: 3.63e6 -> 5.92e6, so
+b's 2-core ratio fell from 0.90 to 0.56). The 3x goal is still reached on no case; 32-sphere
+seeds come closest (2.87). On spheres the cost is the per-pair contact maths and the per-body
+gather of the pair results (case b, one thread: forces 71 % of a step); the profile's parts are
+timed separately and do not add up exactly (some came out above 100 % or negative here).
 
 Steady angles, case c (8-sphere seeds, idle machine): ``--no-speed --angle --angle-cases c
 --angle-s 2.5 --fill-s 0.25 --spin-up-s 0.25 --settle-s 0.1 --wave-fraction 0.2 --ranks 2``,
