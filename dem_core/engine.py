@@ -214,7 +214,7 @@ def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_qua
 
 
 @jit(**JIT)
-def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
+def _advance(n_steps, dt, direct, gx, gy, gz, half_skin, moving_walls, period, z0,
              body_pos, body_vel, body_quat, body_angvel, body_mass, body_inertia,
              body_material, body_first, sphere_body, sphere_local, sphere_pos, sphere_radius,
              ref_pos, pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
@@ -241,7 +241,7 @@ def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
         if far > 0:
             return step, True
         # forces at the new positions, then the second kick in the same body loop
-        _forces(dt, h, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
+        _forces(dt, h, direct, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
                 body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
                 pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
                 wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
@@ -384,8 +384,9 @@ class Engine:
         """Forces at the current positions; then a kick by kick_h when it is > 0."""
         st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
         g = self.gravity
-        _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod, st.body_pos, st.body_vel,
-                st.body_angvel, st.body_quat, st.body_mass, st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
+        _forces(self.dt_s, kick_h, numba.get_num_threads() == 1, g[0], g[1], g[2], self._kperiod,
+                st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
+                st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
                 st.sphere_radius, self.pairs, self.pair_history, self.pair_out,
                 nl.body_pair_first, nl.body_pair_index, nl.body_pair_side, w.kind, w.point,
                 w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta,
@@ -459,9 +460,9 @@ class Engine:
             for every, _ in obs:
                 limit = min(limit, every - self.step % every)
             g = self.gravity
-            n, midway = _advance(limit, self.dt_s, g[0], g[1], g[2], half_skin,
-                                 self._moving_walls, self._kperiod, self.period_origin,
-                                 *self._args())
+            n, midway = _advance(limit, self.dt_s, numba.get_num_threads() == 1, g[0], g[1],
+                                 g[2], half_skin, self._moving_walls, self._kperiod,
+                                 self.period_origin, *self._args())
             if midway:
                 self._rebuild()
                 self._compute_forces(kick_h=0.5 * self.dt_s)

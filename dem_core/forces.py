@@ -27,6 +27,14 @@ One call of `_forces` does, in this order:
    body's velocities then take the step's second kick by kick_h (`dem_core.rigid_body`), in
    the same loop, which saves the engine a parallel region per step (0: no kick).
 
+On one thread (argument ``direct``, which the caller sets when it runs on one thread, as the
+engine does for systems of fewer than `dem_core.config.PARALLEL_MIN_SPHERES` spheres; an
+argument, since a kernel that asks Numba for its thread count cannot be cached) step 1 runs serially and each touching pair adds
+its results to its two bodies at once, in pair order; step 2 then starts from those sums instead
+of gathering them. It is the same additions in the same order, so the forces are the same bits
+(tests/test_engine.py compares thread counts), without the second, scattered pass over
+``pair_out``.
+
 The kernel's ``period`` is a float > 0 or None (not periodic; `dem_core.neighbours.kernel_period`):
 Numba compiles one version for each, the None one without any image arithmetic.
 
@@ -38,6 +46,7 @@ for a pair), for the engine's blow-up check.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import jit, prange
 
@@ -85,8 +94,96 @@ def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy
     return tix, tiy, tiz, tjx, tjy, tjz
 
 
+@jit(inline="always", **JIT)
+def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
+                  sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_out,
+                  e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model):
+    """Pair k of the list: its contact law, history (in place) and results into pair_out[k]
+    (columns as PAIR_OUT_COLUMNS); True when the two spheres touch."""
+    i = pairs[k, 0]
+    j = pairs[k, 1]
+    bi = sphere_body[i]
+    bj = sphere_body[j]
+    dx = sphere_pos[i, 0] - sphere_pos[j, 0]
+    dy = sphere_pos[i, 1] - sphere_pos[j, 1]
+    dz = sphere_pos[i, 2] - sphere_pos[j, 2]
+    # periodic z: j's nearest image is at x_j + shift e_z (period None: not periodic, and
+    # Numba compiles this version without the image arithmetic)
+    if period is not None:
+        shift = period * np.floor(dz / period + 0.5)
+        dz -= shift
+    d2 = dx * dx + dy * dy + dz * dz
+    ri = sphere_radius[i]
+    rj = sphere_radius[j]
+    reach = ri + rj
+    # a pair clearly apart skips the square root (the 1e-9 margin dwarfs the rounding of
+    # d2 and reach^2, so the exact test below decides every pair near touching)
+    far = d2 > 1.000000001 * reach * reach
+    dist = 0.0 if far else np.sqrt(d2)
+    delta = reach - dist
+    if far or delta <= 0.0 or dist < MIN_NORMAL_LENGTH:
+        # not touching: the contact is over, its spring is forgotten (as in LIGGGHTS)
+        # (only the overlap column: the body loop reads the rest of a row where it is > 0)
+        for c in range(3):
+            pair_hist[k, c] = 0.0
+        pair_out[k, 9] = 0.0
+        return False
+    nx = dx / dist
+    ny = dy / dist
+    nz = dz / dist
+    arm = ri - 0.5 * delta
+    cx = sphere_pos[i, 0] - arm * nx
+    cy = sphere_pos[i, 1] - arm * ny
+    cz = sphere_pos[i, 2] - arm * nz
+    # levers from each body's centre of mass to the contact point
+    aix = cx - body_pos[bi, 0]
+    aiy = cy - body_pos[bi, 1]
+    aiz = cz - body_pos[bi, 2]
+    ajx = cx - body_pos[bj, 0]
+    ajy = cy - body_pos[bj, 1]
+    ajz = cz - body_pos[bj, 2]
+    if period is not None:
+        ajz -= shift  # from the image of j's body
+    wix = body_angvel[bi, 0]
+    wiy = body_angvel[bi, 1]
+    wiz = body_angvel[bi, 2]
+    wjx = body_angvel[bj, 0]
+    wjy = body_angvel[bj, 1]
+    wjz = body_angvel[bj, 2]
+    vx = (body_vel[bi, 0] + wiy * aiz - wiz * aiy) - (body_vel[bj, 0] + wjy * ajz - wjz * ajy)
+    vy = (body_vel[bi, 1] + wiz * aix - wix * aiz) - (body_vel[bj, 1] + wjz * ajx - wjx * ajz)
+    vz = (body_vel[bi, 2] + wix * aiy - wiy * aix) - (body_vel[bj, 2] + wjx * ajy - wjy * ajx)
+    mi = body_material[bi]
+    mj = body_material[bj]
+    r_eff = ri * rj / (ri + rj)
+    m_eff = body_mass[bi] * body_mass[bj] / (body_mass[bi] + body_mass[bj])
+    fx, fy, fz, sx, sy, sz, fn, fn_el, sliding = hertz_mindlin(
+        delta, nx, ny, nz, vx, vy, vz, pair_hist[k, 0], pair_hist[k, 1], pair_hist[k, 2],
+        dt, e_eff[mi, mj], g_eff[mi, mj], r_eff, m_eff, beta[mi, mj], mu_s[mi, mj],
+        clip_attractive, limit_mode)
+    pair_hist[k, 0] = sx
+    pair_hist[k, 1] = sy
+    pair_hist[k, 2] = sz
+    tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
+        rolling_model, mu_r[mi, mj], fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz,
+        aix * aix + aiy * aiy + aiz * aiz, ajx * ajx + ajy * ajy + ajz * ajz, r_eff, r_eff)
+    pair_out[k, 0] = fx
+    pair_out[k, 1] = fy
+    pair_out[k, 2] = fz
+    pair_out[k, 3] = aiy * fz - aiz * fy + tix
+    pair_out[k, 4] = aiz * fx - aix * fz + tiy
+    pair_out[k, 5] = aix * fy - aiy * fx + tiz
+    # force on j is -F
+    pair_out[k, 6] = -(ajy * fz - ajz * fy) + tjx
+    pair_out[k, 7] = -(ajz * fx - ajx * fz) + tjy
+    pair_out[k, 8] = -(ajx * fy - ajy * fx) + tjz
+    pair_out[k, 9] = delta
+    pair_out[k, 10] = delta / min(ri, rj)
+    return True
+
+
 @jit(**PARALLEL_JIT)
-def _forces(dt, kick_h, gx, gy, gz, period,
+def _forces(dt, kick_h, direct, gx, gy, gz, period,
             body_pos, body_vel, body_angvel, body_quat, body_mass, body_inertia,
             body_material, body_first,
             sphere_body, sphere_pos, sphere_radius,
@@ -97,117 +194,79 @@ def _forces(dt, kick_h, gx, gy, gz, period,
             clip_attractive, limit_mode, rolling_model,
             body_force, body_torque, body_contacts, body_overlap):
     m = pairs.shape[0]
-    # ---- 1. sphere-sphere pairs: one pair per iteration, results into pair_out[k]
-    for k in prange(m):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        bi = sphere_body[i]
-        bj = sphere_body[j]
-        dx = sphere_pos[i, 0] - sphere_pos[j, 0]
-        dy = sphere_pos[i, 1] - sphere_pos[j, 1]
-        dz = sphere_pos[i, 2] - sphere_pos[j, 2]
-        # periodic z: j's nearest image is at x_j + shift e_z (period None: not periodic, and
-        # Numba compiles this version without the image arithmetic)
-        if period is not None:
-            shift = period * np.floor(dz / period + 0.5)
-            dz -= shift
-        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-        ri = sphere_radius[i]
-        rj = sphere_radius[j]
-        delta = ri + rj - dist
-        if delta <= 0.0 or dist < MIN_NORMAL_LENGTH:
-            # not touching: the contact is over, its spring is forgotten (as in LIGGGHTS)
-            # (only the overlap column: the body loop reads the rest of a row where it is > 0)
-            for c in range(3):
-                pair_hist[k, c] = 0.0
-            pair_out[k, 9] = 0.0
-            continue
-        nx = dx / dist
-        ny = dy / dist
-        nz = dz / dist
-        arm = ri - 0.5 * delta
-        cx = sphere_pos[i, 0] - arm * nx
-        cy = sphere_pos[i, 1] - arm * ny
-        cz = sphere_pos[i, 2] - arm * nz
-        # levers from each body's centre of mass to the contact point
-        aix = cx - body_pos[bi, 0]
-        aiy = cy - body_pos[bi, 1]
-        aiz = cz - body_pos[bi, 2]
-        ajx = cx - body_pos[bj, 0]
-        ajy = cy - body_pos[bj, 1]
-        ajz = cz - body_pos[bj, 2]
-        if period is not None:
-            ajz -= shift  # from the image of j's body
-        wix = body_angvel[bi, 0]
-        wiy = body_angvel[bi, 1]
-        wiz = body_angvel[bi, 2]
-        wjx = body_angvel[bj, 0]
-        wjy = body_angvel[bj, 1]
-        wjz = body_angvel[bj, 2]
-        vx = (body_vel[bi, 0] + wiy * aiz - wiz * aiy) - (body_vel[bj, 0] + wjy * ajz - wjz * ajy)
-        vy = (body_vel[bi, 1] + wiz * aix - wix * aiz) - (body_vel[bj, 1] + wjz * ajx - wjx * ajz)
-        vz = (body_vel[bi, 2] + wix * aiy - wiy * aix) - (body_vel[bj, 2] + wjx * ajy - wjy * ajx)
-        mi = body_material[bi]
-        mj = body_material[bj]
-        r_eff = ri * rj / (ri + rj)
-        m_eff = body_mass[bi] * body_mass[bj] / (body_mass[bi] + body_mass[bj])
-        fx, fy, fz, sx, sy, sz, fn, fn_el, sliding = hertz_mindlin(
-            delta, nx, ny, nz, vx, vy, vz, pair_hist[k, 0], pair_hist[k, 1], pair_hist[k, 2],
-            dt, e_eff[mi, mj], g_eff[mi, mj], r_eff, m_eff, beta[mi, mj], mu_s[mi, mj],
-            clip_attractive, limit_mode)
-        pair_hist[k, 0] = sx
-        pair_hist[k, 1] = sy
-        pair_hist[k, 2] = sz
-        tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
-            rolling_model, mu_r[mi, mj], fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz,
-            aix * aix + aiy * aiy + aiz * aiz, ajx * ajx + ajy * ajy + ajz * ajz, r_eff, r_eff)
-        pair_out[k, 0] = fx
-        pair_out[k, 1] = fy
-        pair_out[k, 2] = fz
-        pair_out[k, 3] = aiy * fz - aiz * fy + tix
-        pair_out[k, 4] = aiz * fx - aix * fz + tiy
-        pair_out[k, 5] = aix * fy - aiy * fx + tiz
-        # force on j is -F
-        pair_out[k, 6] = -(ajy * fz - ajz * fy) + tjx
-        pair_out[k, 7] = -(ajz * fx - ajx * fz) + tjy
-        pair_out[k, 8] = -(ajx * fy - ajy * fx) + tjz
-        pair_out[k, 9] = delta
-        pair_out[k, 10] = delta / min(ri, rj)
-
-    # ---- 2. bodies: gather pairs in a fixed order, then own wall contacts, then gravity
     nb = body_pos.shape[0]
+    # ---- 1. sphere-sphere pairs: one pair per iteration, results into pair_out[k]. On one
+    # thread each touching pair also adds its results to its two bodies at once, in pair order,
+    # which is the order of the body loop's gather: the same sums, bit for bit, without the
+    # gather's second pass over pair_out
+    # (`direct` is the caller's: True when it runs on one thread; either value gives the same
+    # bits, it only picks the faster path)
+    if direct:
+        for b in range(nb):
+            for c in range(3):
+                body_force[b, c] = 0.0
+                body_torque[b, c] = 0.0
+            body_contacts[b] = 0
+            body_overlap[b] = 0.0
+        for k in range(m):
+            if not _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass,
+                                 body_material, sphere_body, sphere_pos, sphere_radius, pairs,
+                                 pair_hist, pair_out, e_eff, g_eff, beta, mu_s, mu_r,
+                                 clip_attractive, limit_mode, rolling_model):
+                continue
+            bi = sphere_body[pairs[k, 0]]
+            bj = sphere_body[pairs[k, 1]]
+            for c in range(3):
+                body_force[bi, c] += pair_out[k, c]
+                body_torque[bi, c] += pair_out[k, 3 + c]
+                body_force[bj, c] -= pair_out[k, c]
+                body_torque[bj, c] += pair_out[k, 6 + c]
+            body_contacts[bi] += 1
+            body_contacts[bj] += 1
+            body_overlap[bi] = max(body_overlap[bi], pair_out[k, 10])
+            body_overlap[bj] = max(body_overlap[bj], pair_out[k, 10])
+    else:
+        for k in prange(m):
+            _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass,
+                          body_material, sphere_body, sphere_pos, sphere_radius, pairs,
+                          pair_hist, pair_out, e_eff, g_eff, beta, mu_s, mu_r,
+                          clip_attractive, limit_mode, rolling_model)
+
+    # ---- 2. bodies: gather pairs in a fixed order (done above on one thread), then own wall
+    # contacts, then gravity
     nw = wall_kind.shape[0]
     for b in prange(nb):
-        fbx = 0.0
-        fby = 0.0
-        fbz = 0.0
-        tbx = 0.0
-        tby = 0.0
-        tbz = 0.0
-        touching = 0
-        deepest = 0.0
-        for e in range(pair_first[b], pair_first[b + 1]):
-            k = pair_index[e]
-            # pairs not touching are skipped, not summed as zeros: the same bits, since a sum
-            # that starts at +0.0 is never -0.0, and x + 0.0 == x for every other x
-            if pair_out[k, 9] <= 0.0:
-                continue
-            touching += 1
-            deepest = max(deepest, pair_out[k, 10])
-            if pair_side[e] > 0:
-                fbx += pair_out[k, 0]
-                fby += pair_out[k, 1]
-                fbz += pair_out[k, 2]
-                tbx += pair_out[k, 3]
-                tby += pair_out[k, 4]
-                tbz += pair_out[k, 5]
-            else:
-                fbx -= pair_out[k, 0]
-                fby -= pair_out[k, 1]
-                fbz -= pair_out[k, 2]
-                tbx += pair_out[k, 6]
-                tby += pair_out[k, 7]
-                tbz += pair_out[k, 8]
+        fbx = body_force[b, 0] if direct else 0.0
+        fby = body_force[b, 1] if direct else 0.0
+        fbz = body_force[b, 2] if direct else 0.0
+        tbx = body_torque[b, 0] if direct else 0.0
+        tby = body_torque[b, 1] if direct else 0.0
+        tbz = body_torque[b, 2] if direct else 0.0
+        touching = body_contacts[b] if direct else 0
+        deepest = body_overlap[b] if direct else 0.0
+        if not direct:
+            for e in range(pair_first[b], pair_first[b + 1]):
+                k = pair_index[e]
+                # pairs not touching are skipped, not summed as zeros: the same bits, since a sum
+                # that starts at +0.0 is never -0.0, and x + 0.0 == x for every other x
+                if pair_out[k, 9] <= 0.0:
+                    continue
+                touching += 1
+                deepest = max(deepest, pair_out[k, 10])
+                if pair_side[e] > 0:
+                    fbx += pair_out[k, 0]
+                    fby += pair_out[k, 1]
+                    fbz += pair_out[k, 2]
+                    tbx += pair_out[k, 3]
+                    tby += pair_out[k, 4]
+                    tbz += pair_out[k, 5]
+                else:
+                    fbx -= pair_out[k, 0]
+                    fby -= pair_out[k, 1]
+                    fbz -= pair_out[k, 2]
+                    tbx += pair_out[k, 6]
+                    tby += pair_out[k, 7]
+                    tbz += pair_out[k, 8]
         mb = body_mass[b]
         matb = body_material[b]
         wbx = body_angvel[b, 0]
@@ -318,7 +377,8 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     overlap = np.zeros(nb)
     pair_out = np.zeros((pairs.shape[0], PAIR_OUT_COLUMNS))
     g = np.asarray(gravity, dtype=float)
-    _forces(float(dt), 0.0, g[0], g[1], g[2], neighbours.kernel_period(period),
+    _forces(float(dt), 0.0, numba.get_num_threads() == 1, g[0], g[1], g[2],
+            neighbours.kernel_period(period),
             state.body_pos, state.body_vel, state.body_angvel, state.body_quat,
             state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
             state.sphere_radius, pairs, pair_history, pair_out, *pair_index,
