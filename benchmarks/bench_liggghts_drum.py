@@ -125,8 +125,20 @@ Steady angles, case c (8-sphere seeds, idle machine): ``--no-speed --angle --ang
 both codes with all 583 seeds (since the deck's spare insertion waves): seedcal 35.98 +- 0.64
 deg, LIGGGHTS on 2 ranks 35.57 +- 0.71 deg (batch-means s.e.), difference **+0.42 deg**, within
 the 1.5 deg goal for seeds; both beds SLIPPING, so these are wall-friction angles. (Before the
-spare waves LIGGGHTS placed 472 seeds and its smaller bed slipped at 31.92 deg: +4.06.) Cases b
-and d have no angle comparison yet.
+spare waves LIGGGHTS placed 472 seeds and its smaller bed slipped at 31.92 deg: +4.06.)
+
+Cases d and a, the same settings (``--angle-cases d a``; benchmarks/results/
+liggghts_drum_angle_d_a.txt): 32-sphere seeds, seedcal 37.05 +- 0.53, LIGGGHTS 36.00 +- 1.07 deg,
+**+1.06 deg**, within the 1.5 deg goal for seeds, both SLIPPING. 4 mm spheres (a second run of
+case a): seedcal 18.25 +- 0.81 deg, the same value to the last digit as the first run (seedcal is
+deterministic, and the speed work changed no bit), LIGGGHTS 17.14 +- 0.82 deg against 18.79 +-
+0.95 in its first run: the same deck on 2 ranks gave angles 1.65 deg apart (MPI runs are not
+bitwise reproducible, and a slipping bed's stick-slip amplifies the difference), far above the
+0.25 deg spread the issue quotes. Against the mean of the two LIGGGHTS runs, 17.97 (SE 0.83 from
+their spread), seedcal is +0.28 deg: inside the 0.5 deg goal, but the uncertainty (about 1 deg)
+is larger than the goal, so this does not show the goal met; longer runs (the SEs fall as
+1/sqrt(time)) or more LIGGGHTS runs would. Case b (the 200 mm drum of spheres, about 25 min
+for seedcal and 15 for LIGGGHTS per 2.5 s of turning here) has no angle comparison.
 """
 from __future__ import annotations
 
