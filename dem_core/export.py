@@ -659,11 +659,10 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     w(f"region domain block {_f(-R - margin)} {_f(R + margin)} {_f(-R - margin)} {_f(R + margin)} "
       f"{_f(zlo)} {_f(zhi)} units box")
     w(f"create_box {len(types)} domain")
-    # seedcal's default skin (EngineConfig.skin_m: measured per shape, dem_core.config), so
-    # that both codes rebuild on the same criterion
-    from dem_core.config import SKIN_FACTOR_CLUMPS, SKIN_FACTOR_SPHERES
-    clumps = any(t.sphere_radius.shape[0] > 1 for t in tpls)
-    w(f"neighbor {_f((SKIN_FACTOR_CLUMPS if clumps else SKIN_FACTOR_SPHERES) * r_min)} bin")
+    # 0.4 r_min for every shape: LIGGGHTS's faster skin in the side-by-side benchmark (on 2
+    # ranks, 32-sphere seeds ran at 8.6e6 sphere-steps/s with it and 6.7e6 with seedcal's 0.8
+    # for clumps; benchmarks/bench_liggghts_drum.py), so each code runs at its own best skin
+    w(f"neighbor {_f(0.4 * r_min)} bin")
     w("neigh_modify delay 0")
     w("# materials as atom types: " + ", ".join(f"{tid[m]} = {m} ({case.roles[m]})" for m in types))
     for c in mat_cmds:
