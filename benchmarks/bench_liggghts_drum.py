@@ -120,6 +120,34 @@ seeds come closest (2.87). On spheres the cost is the per-pair contact maths and
 gather of the pair results (case b, one thread: forces 71 % of a step); the profile's parts are
 timed separately and do not add up exactly (some came out above 100 % or negative here).
 
+A third run, after the one-thread force path (each pair adds to its bodies at once; 1.42x on
+the force call of case a) and the square-root skip for pairs clearly apart, same command
+(benchmarks/results/liggghts_drum_speed_2core_direct.txt). In that run alone the deck gave
+LIGGGHTS seedcal's clump skin (0.8 x r_min), and LIGGGHTS was slower with it on 2 ranks, so
+the deck went back to 0.4 (`dem_core.export`): the 2-core ratios for c and d are given against
+both LIGGGHTS runs.
+
+====  =============  =============  =====  =============  =============  ========================
+case  LIGGGHTS 1     seedcal 1      ratio  LIGGGHTS 2     seedcal 2      ratio
+====  =============  =============  =====  =============  =============  ========================
+a     2.99e6         2.99e6         1.00   5.59e6         3.98e6         0.71
+b     2.54e6         2.43e6         0.96   5.59e6         3.06e6         0.55
+c     4.57e6 (0.8)   8.95e6         1.96   5.96e6 (0.8)   8.78e6         1.47; 1.22 vs 7.20e6 (0.4)
+d     5.82e6 (0.8)   1.81e7         3.10   6.68e6 (0.8)   2.45e7         3.67; 2.84 vs 8.64e6 (0.4)
+====  =============  =============  =====  =============  =============  ========================
+
+On one core seedcal now matches LIGGGHTS on spheres (a 1.00, b 0.96, from 0.65 and 0.71) and is
+3.1x on 32-sphere seeds, where LIGGGHTS's one-rank rate is the same at either skin (5.82e6,
+5.88e6): **the 3x goal is met on one core for case d**. On 2 cores it is met on no case against
+LIGGGHTS at its own better skin (d: 2.84). LIGGGHTS's own rate moved by up to 15 % between these
+runs (a, 1 rank: 3.41e6 and 2.99e6), and seedcal's 2-thread rate on seeds by as much within
+one process (case c, three 1000-step segments of one bed: 1.20e7, 1.10e7, 1.56e7 on one build,
+1.29e7, 1.21e7, 1.55e7 on the next), so ratios are good to about 15-20 %; this run's case-c
+2-thread value (8.78e6, CPU only 1.73x wall) is at the low end. On 2 cores the parallel path
+still gathers each body's pair results from a scattered buffer (the pass the one-thread path
+removed); writing each pair's two contributions into per-body slots at the pair stage, so
+that the gather reads contiguously, is the next step for spheres.
+
 Steady angles, case c (8-sphere seeds, idle machine): ``--no-speed --angle --angle-cases c
 --angle-s 2.5 --fill-s 0.25 --spin-up-s 0.25 --settle-s 0.1 --wave-fraction 0.2 --ranks 2``,
 both codes with all 583 seeds (since the deck's spare insertion waves): seedcal 35.98 +- 0.64
