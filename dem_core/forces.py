@@ -29,9 +29,9 @@ One call of `_forces` does, in this order:
 
 On one thread (argument ``direct``, which the caller sets when it runs on one thread, as the
 engine does for systems of fewer than `dem_core.config.PARALLEL_MIN_SPHERES` spheres; an
-argument, since a kernel that asks Numba for its thread count cannot be cached) step 1 runs serially and each touching pair adds
-its results to its two bodies at once, in pair order; step 2 then starts from those sums instead
-of gathering them. It is the same additions in the same order, so the forces are the same bits
+argument, since a kernel that asks Numba for its thread count cannot be cached) step 1 runs
+serially and each touching pair adds its results to its two bodies at once, in pair order;
+step 2 then starts from those sums instead of gathering them. It is the same additions in the same order, so the forces are the same bits
 (tests/test_engine.py compares thread counts), without the second, scattered pass over
 ``pair_out``.
 
@@ -155,7 +155,7 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     vz = (body_vel[bi, 2] + wix * aiy - wiy * aix) - (body_vel[bj, 2] + wjx * ajy - wjy * ajx)
     mi = body_material[bi]
     mj = body_material[bj]
-    r_eff = ri * rj / (ri + rj)
+    r_eff = ri * rj / reach
     m_eff = body_mass[bi] * body_mass[bj] / (body_mass[bi] + body_mass[bj])
     fx, fy, fz, sx, sy, sz, fn, fn_el, sliding = hertz_mindlin(
         delta, nx, ny, nz, vx, vy, vz, pair_hist[k, 0], pair_hist[k, 1], pair_hist[k, 2],
