@@ -141,8 +141,8 @@ On one core seedcal now matches LIGGGHTS on spheres (a 1.00, b 0.96, from 0.65 a
 5.88e6): **the 3x goal is met on one core for case d**. On 2 cores it is met on no case against
 LIGGGHTS at its own better skin (d: 2.84). LIGGGHTS's own rate moved by up to 15 % between these
 runs (a, 1 rank: 3.41e6 and 2.99e6), and seedcal's 2-thread rate on seeds by as much within
-one process (case c, three 1000-step segments of one bed: 1.20e7, 1.10e7, 1.56e7 on one build,
-1.29e7, 1.21e7, 1.55e7 on the next), so ratios are good to about 15-20 %; this run's case-c
+one process (case c, three 1000-step segments of one bed: 1.20e7, 1.10e7, 1.56e7 with the code
+before the one-thread path, 1.29e7, 1.21e7, 1.55e7 after it), so ratios are good to about 15-20 %; this run's case-c
 2-thread value (8.78e6, CPU only 1.73x wall) is at the low end. On 2 cores the parallel path
 still gathers each body's pair results from a scattered buffer (the pass the one-thread path
 removed); writing each pair's two contributions into per-body slots at the pair stage, so

@@ -2,7 +2,7 @@
 
 The skin trades neighbour-list rebuilds (fewer with a larger skin) against pairs in the list
 (more with a larger skin: each is visited every step, touching or not). It changes no result:
-a pair that is not touching adds +0.0 to its body's sums, so the trajectory is the same bits
+a pair that is not touching adds nothing to its body's sums, so the trajectory is the same bits
 for any skin (tests/test_engine.py::test_results_identical_for_thread_counts_and_neighbour_skins).
 This benchmark fills a case of `bench_liggghts_drum.py` once (the same bed, filled, settled and
 spun up to full speed), then from that same state runs ``--steps`` steps for each skin (a
@@ -41,7 +41,8 @@ def time_skins(eng, skins, steps, threads, methods=("bodies",)):
     for f, method, th in [(f, m, t) for f in skins for m in methods for t in threads]:
         e = copy.deepcopy(eng)  # the same state for every skin, search and thread count
         e.skin_m = f * r_min
-        e.config = replace(e.config, threads=th, neighbour_method=method)
+        e.neighbour_search = method
+        e.config = replace(e.config, threads=th)
         numba.set_num_threads(th)
         t0 = time.perf_counter()
         for _ in range(3):
@@ -86,7 +87,7 @@ def main(argv=None):
         eng, _, fill_s = filled_engine(sets)
         # the baseline: the engine's defaults for this case (skin and search)
         base = eng.skin_m / float(eng.state.sphere_radius.min())
-        search = eng._auto_search if eng.config.neighbour_method == "auto" else eng.config.neighbour_method
+        search = eng.neighbour_search
         print(f"{name:4s} engine default: skin {base:g} x the smallest sphere radius, {search} search")
         rows = time_skins(eng, sorted(set(args.skins) | {base}), args.steps, args.threads,
                           sorted(set(args.methods) | {search}))

@@ -265,7 +265,8 @@ class Engine:
     Attributes: ``time_s`` [s], ``step`` (steps done), ``dt_s`` [s], ``time_step`` (the
     `TimeStepEstimate`), ``force``/``torque`` (nb,3) on each body now [N], [N m],
     ``contacts`` (nb,) touching contacts per body, ``overlap`` (nb,) deepest overlap of each
-    body relative to the sphere radius, ``gravity`` (3,) [m/s^2] (may be changed
+    body relative to the sphere radius, ``neighbour_search`` (the search in effect, ``bodies``
+    or ``spheres``), ``gravity`` (3,) [m/s^2] (may be changed
     between runs, e.g. to tilt a plate quasi-statically), ``rebuilds``.
     """
 
@@ -292,7 +293,9 @@ class Engine:
         factor = SKIN_FACTOR_CLUMPS if clumps else SKIN_FACTOR_SPHERES
         self.skin_m = float(self.config.skin_m if self.config.skin_m is not None
                             else factor * state.sphere_radius.min())
-        self._auto_search = "spheres" if clumps else "bodies"
+        # the neighbour search in effect (EngineConfig.neighbour_method, "auto" resolved)
+        method = self.config.neighbour_method
+        self.neighbour_search = method if method != "auto" else ("spheres" if clumps else "bodies")
         self.period = neighbours.check_period(self.config.period_z_m, state, self.skin_m,
                                               "period_z_m")
         self.period_origin = self.config.period_origin_m
@@ -357,9 +360,7 @@ class Engine:
 
     # ---- neighbour list
     def _rebuild(self):
-        method = self.config.neighbour_method
-        nl = neighbours.build_neighbour_list(self.state, self.skin_m,
-                                             self._auto_search if method == "auto" else method,
+        nl = neighbours.build_neighbour_list(self.state, self.skin_m, self.neighbour_search,
                                              period=self.period)
         # tangential springs of pairs still in the list are carried over by their sorted keys
         self.pair_history = neighbours.remap_history(self.pairs, self.pair_history, nl.pairs)

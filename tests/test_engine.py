@@ -303,7 +303,7 @@ def test_block_on_incline_sticks_below_atan_mu_and_slides_above(below):
 def test_results_identical_for_thread_counts_and_neighbour_skins():
     # a falling heap of 2-sphere clumps on a plate: 1 vs 2 threads, and a small skin (many
     # list rebuilds, histories carried by sorted keys) vs a large one must give the same bits:
-    # each body sums its touching contacts in pair order, and non-touching pairs add +0.0.
+    # each body sums its touching contacts in pair order, and non-touching pairs add nothing.
     from dem_core.mass_properties import rigid_template
     r = 1e-3
     tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, r]), 489.0)
