@@ -417,6 +417,25 @@ def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedca
     return out
 
 
+def packing_summary(name, per_seed):
+    """Each code's mean steady angle over packings with its standard error (the spread between
+    packings: a slipping bed keeps the angle its packing settled to, so packings, not frames,
+    are the independent samples), and the difference of the two means with its standard error
+    (the codes' packings are independent: sqrt(se1^2 + se2^2))."""
+    lines, means = [], {}
+    for code in per_seed[0]:
+        x = np.array([a[code]["angle_mean_deg"] for a in per_seed])
+        se = x.std(ddof=1) / np.sqrt(x.size)
+        means[code] = (x.mean(), se)
+        lines.append(f"{name:4s} {code:8s} over {x.size} packings: {x.mean():6.2f} deg (s.e. {se:.2f}, "
+                     f"s.d. {x.std(ddof=1):.2f})")
+    if len(means) == 2:
+        (ms, ss), (ml, sl) = means["seedcal"], means["liggghts"]
+        lines.append(f"{name:4s} difference seedcal - LIGGGHTS over packings: {ms - ml:+.2f} deg "
+                     f"(s.e. {np.hypot(ss, sl):.2f})")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
@@ -432,6 +451,9 @@ def main(argv=None):
     ap.add_argument("--no-speed", action="store_true", help="skip the speed table (with --angle: angles only)")
     ap.add_argument("--angle-cases", nargs="+", default=["a"], choices=list(CASES))
     ap.add_argument("--angle-s", type=float, default=4.0, help="turning time for the angle comparison [s]")
+    ap.add_argument("--angle-seeds", type=int, nargs="+", default=[1],
+                    help="packing seeds (run.seed) for the angle comparison: each code fills its own bed per "
+                         "seed; with two or more, the means over packings and their standard errors")
     ap.add_argument("--angle-codes", nargs="+", default=["seedcal", "liggghts"], choices=["seedcal", "liggghts"],
                     help="run the angle of these codes only (e.g. the two in parallel processes)")
     ap.add_argument("--_seedcal", help=argparse.SUPPRESS)
@@ -480,18 +502,25 @@ def main(argv=None):
                       f"rebuilds {p['neighbours_us']:.0f} ({p['rebuilds']} in {args.steps} steps) + integration "
                       f"and the rest {p['rest_us']:.0f}", flush=True)
     if args.angle:
-        print(f"\nsteady angles ({args.angle_s:g} s of turning, LIGGGHTS on {max(args.ranks)} ranks; same estimator)")
+        print(f"\nsteady angles ({args.angle_s:g} s of turning, LIGGGHTS on {max(args.ranks)} ranks; same estimator; "
+              f"packing seeds {' '.join(map(str, args.angle_seeds))})")
         for name in args.angle_cases:
-            cfg = case_config(name, args.fill_s, args.spin_up_s)
-            a = angles(cfg, args.angle_s, max(args.ranks), args.settle_s, args.wave_fraction, args.angle_codes)
-            for code, d in a.items():
-                sem = "n/a" if d["sem"] is None else f"{d['sem']:.2f}"
-                print(f"{name:4s} {code:8s} steady mean {d['angle_mean_deg']:6.2f} deg (s.e. {sem}), reported "
-                      f"{d['angle_deg']:6.2f} deg, {d['regime']}, {d['n_spheres']} spheres, {d['frames']} frames, "
-                      f"{d['wall_s']:.0f} s {d.get('note', '')}", flush=True)
-            if len(a) == 2:
-                print(f"{name:4s} difference seedcal - LIGGGHTS: "
-                      f"{a['seedcal']['angle_mean_deg'] - a['liggghts']['angle_mean_deg']:+.2f} deg (steady means)")
+            per_seed = []
+            for seed in args.angle_seeds:
+                cfg = case_config(name, args.fill_s, args.spin_up_s, extra=[f"run.seed={seed}"])
+                a = angles(cfg, args.angle_s, max(args.ranks), args.settle_s, args.wave_fraction, args.angle_codes)
+                per_seed.append(a)
+                for code, d in a.items():
+                    sem = "n/a" if d["sem"] is None else f"{d['sem']:.2f}"
+                    print(f"{name:4s} {code:8s} seed {seed:<3d} steady mean {d['angle_mean_deg']:6.2f} deg (s.e. {sem}), "
+                          f"reported {d['angle_deg']:6.2f} deg, {d['regime']}, {d['n_spheres']} spheres, "
+                          f"{d['frames']} frames, {d['wall_s']:.0f} s {d.get('note', '')}", flush=True)
+                if len(a) == 2:
+                    print(f"{name:4s} seed {seed:<3d} difference seedcal - LIGGGHTS: "
+                          f"{a['seedcal']['angle_mean_deg'] - a['liggghts']['angle_mean_deg']:+.2f} deg (steady means)",
+                          flush=True)
+            if len(per_seed) > 1:
+                print(packing_summary(name, per_seed), flush=True)
     return 0
 
 
