@@ -68,7 +68,7 @@ from dem_core.contact.hertz_mindlin import LIMIT_TOTAL_FORCE, LIMIT_TRUNCATE_SPR
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
-from dem_core.forces import PAIR_OUT_COLUMNS, _forces
+from dem_core.forces import SLOT_COLUMNS, _forces
 from dem_core.rigid_body import (_drift_body, _kick_body, _place_spheres, _wrap_body,
                                  _wrap_bodies)
 from dem_core.state import State
@@ -217,7 +217,7 @@ def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_qua
 def _advance(n_steps, dt, direct, gx, gy, gz, half_skin, moving_walls, period, z0,
              body_pos, body_vel, body_quat, body_angvel, body_mass, body_inertia,
              body_material, body_first, sphere_body, sphere_local, sphere_pos, sphere_radius,
-             ref_pos, pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
+             ref_pos, pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
              wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
              wall_origin, wall_material, wall_hist,
              e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
@@ -243,7 +243,7 @@ def _advance(n_steps, dt, direct, gx, gy, gz, half_skin, moving_walls, period, z
         # forces at the new positions, then the second kick in the same body loop
         _forces(dt, h, direct, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
                 body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
-                pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
+                pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
                 wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
                 wall_origin, wall_material, wall_hist,
                 e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
@@ -366,7 +366,8 @@ class Engine:
         self.pair_history = neighbours.remap_history(self.pairs, self.pair_history, nl.pairs)
         self.neighbour_list = nl
         self.pairs = nl.pairs
-        self.pair_out = np.zeros((nl.n_pairs, PAIR_OUT_COLUMNS))
+        self.pair_overlap = np.zeros(nl.n_pairs)
+        self.slot_out = np.zeros((2 * nl.n_pairs, SLOT_COLUMNS))
         self.ref_pos = nl.ref_pos
         self.rebuilds += 1
 
@@ -375,8 +376,8 @@ class Engine:
         return (st.body_pos, st.body_vel, st.body_quat, st.body_angvel, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body,
                 st.sphere_local, st.sphere_pos, st.sphere_radius, self.ref_pos,
-                self.pairs, self.pair_history, self.pair_out, nl.body_pair_first,
-                nl.body_pair_index, nl.body_pair_side, w.kind, w.point, w.normal, w.radius,
+                self.pairs, self.pair_history, self.pair_overlap, self.slot_out,
+                nl.body_pair_first, nl.body_pair_slot, w.kind, w.point, w.normal, w.radius,
                 w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta, it.static_friction,
                 it.rolling_friction, bool(self.config.clip_attractive), self._limit_mode,
                 self._rolling, self.force, self.torque, self.contacts, self.overlap)
@@ -388,8 +389,8 @@ class Engine:
         _forces(self.dt_s, kick_h, numba.get_num_threads() == 1, g[0], g[1], g[2], self._kperiod,
                 st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
-                st.sphere_radius, self.pairs, self.pair_history, self.pair_out,
-                nl.body_pair_first, nl.body_pair_index, nl.body_pair_side, w.kind, w.point,
+                st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap, self.slot_out,
+                nl.body_pair_first, nl.body_pair_slot, w.kind, w.point,
                 w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta,
                 it.static_friction, it.rolling_friction, bool(self.config.clip_attractive),
                 self._limit_mode, self._rolling, self.force, self.torque, self.contacts,

@@ -12,15 +12,17 @@ One call of `_forces` does, in this order:
    ``X_bj + s e_z``; s = 0 when not periodic), the relative surface velocity at c
    ``v_rel = (v_bi + w_bi x (c - X_bi)) - (v_bj + w_bj x (c - X_bj))``, the Hertz-Mindlin kernel
    (`dem_core.contact.hertz_mindlin`) with R* from the two spheres and m* from the two WHOLE
-   bodies, the tangential history updated in place (each pair owns its row, so no race), and
-   the per-pair results ``pair_out[k] = (F on i, torque on body i, torque on body j)``: the
-   torques are ``(c - X_b) x F`` about each body's centre of mass plus the rolling-friction
-   torque of each side (`dem_core.contact.rolling`; EDEM standard by default, whose lever is
-   the distance from the body's centre of mass to the contact point).
-2. ``prange`` over bodies: each body sums its pair results through the CSR index built at each
-   neighbour-list rebuild (`dem_core.neighbours.body_contact_index`: pair index and side,
-   +1 for sphere i, -1 for sphere j, in increasing pair order, so the sum order
-   is fixed and the result is bitwise identical for any thread count), then its own
+   bodies, the tangential history updated in place (each pair owns its row, so no race), the
+   overlap ``pair_overlap[k]`` (delta [m], 0 when not touching), and what the pair gives each of
+   its two bodies (F on i and -F on j; torques ``(c - X_b) x F`` about each body's centre of
+   mass plus the rolling-friction torque of each side, `dem_core.contact.rolling`, EDEM
+   standard by default, whose lever is the distance from the body's centre of mass to the
+   contact point; the relative overlap) written into that body's row of ``slot_out`` (one
+   slot per pair and body, `dem_core.neighbours.body_contact_index`, built at each
+   neighbour-list rebuild; each body's slots in increasing pair order; columns in
+   SLOT_COLUMNS' comment).
+2. ``prange`` over bodies: each body sums its slots in order (a contiguous read; the sum order
+   is fixed, so the result is bitwise identical for any thread count), then its own
    sphere-wall contacts (spheres in body order, walls in wall order; dense wall history
    ``(ns, nw, 3)``, see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's
    velocity at the contact point subtracted), then gravity ``m g``; with ``kick_h > 0`` the
@@ -31,9 +33,9 @@ On one thread (argument ``direct``, which the caller sets when it runs on one th
 engine does for systems of fewer than `dem_core.config.PARALLEL_MIN_SPHERES` spheres; an
 argument, since a kernel that asks Numba for its thread count cannot be cached) step 1 runs
 serially and each touching pair adds its results to its two bodies at once, in pair order;
-step 2 then starts from those sums instead of gathering them. It is the same additions in the same order, so the forces are the same bits
-(tests/test_engine.py compares thread counts), without the second, scattered pass over
-``pair_out``.
+step 2 then starts from those sums instead of reading the slots (which it does not write). It
+is the same additions in the same order, so the forces are the same bits (tests/test_engine.py
+compares thread counts), without the second pass.
 
 The kernel's ``period`` is a float > 0 or None (not periodic; `dem_core.neighbours.kernel_period`):
 Numba compiles one version for each, the None one without any image arithmetic.
@@ -59,13 +61,13 @@ from dem_core.rigid_body import _kick_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
 
-__all__ = ["compute_forces", "PAIR_OUT_COLUMNS"]
+__all__ = ["compute_forces", "SLOT_COLUMNS"]
 
-# pair_out columns: force on i (0:3), torque on body i (3:6), torque on body j (6:9),
-# overlap delta [m] (9; 0 when not touching), delta / smaller radius (10). The kernel writes
-# only column 9 of a pair that is not touching (fewer stores per step); the other columns of
-# such a row are stale, so read them where column 9 > 0 (`compute_forces` returns zeros there).
-PAIR_OUT_COLUMNS = 11
+# slot_out (2m, SLOT_COLUMNS), one row per (pair, body) slot of `neighbours.body_contact_index`:
+# force on the body (0:3), torque on it (3:6), delta / smaller radius (6), overlap delta [m] (7;
+# 0 when not touching, the other columns then stale); written on more than one thread only.
+# Eight columns: a 64-byte row
+SLOT_COLUMNS = 8
 
 
 @jit(**JIT)
@@ -96,10 +98,11 @@ def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy
 
 @jit(inline="always", **JIT)
 def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-                  sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_out,
+                  sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
                   e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model):
-    """Pair k of the list: its contact law, history (in place) and results into pair_out[k]
-    (columns as PAIR_OUT_COLUMNS); True when the two spheres touch."""
+    """Pair k of the list: its contact law, history (in place) and overlap delta [m] into
+    pair_overlap[k] (0 when not touching); returns (touching, F on body i (3), torque on body i
+    (3), torque on body j (3), delta / smaller radius), F on j being -F."""
     i = pairs[k, 0]
     j = pairs[k, 1]
     bi = sphere_body[i]
@@ -126,8 +129,8 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
         # (only the overlap column: the body loop reads the rest of a row where it is > 0)
         for c in range(3):
             pair_hist[k, c] = 0.0
-        pair_out[k, 9] = 0.0
-        return False
+        pair_overlap[k] = 0.0
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     nx = dx / dist
     ny = dy / dist
     nz = dz / dist
@@ -167,19 +170,12 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
         rolling_model, mu_r[mi, mj], fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz,
         aix * aix + aiy * aiy + aiz * aiz, ajx * ajx + ajy * ajy + ajz * ajz, r_eff, r_eff)
-    pair_out[k, 0] = fx
-    pair_out[k, 1] = fy
-    pair_out[k, 2] = fz
-    pair_out[k, 3] = aiy * fz - aiz * fy + tix
-    pair_out[k, 4] = aiz * fx - aix * fz + tiy
-    pair_out[k, 5] = aix * fy - aiy * fx + tiz
+    pair_overlap[k] = delta
     # force on j is -F
-    pair_out[k, 6] = -(ajy * fz - ajz * fy) + tjx
-    pair_out[k, 7] = -(ajz * fx - ajx * fz) + tjy
-    pair_out[k, 8] = -(ajx * fy - ajy * fx) + tjz
-    pair_out[k, 9] = delta
-    pair_out[k, 10] = delta / min(ri, rj)
-    return True
+    return (True, fx, fy, fz,
+            aiy * fz - aiz * fy + tix, aiz * fx - aix * fz + tiy, aix * fy - aiy * fx + tiz,
+            -(ajy * fz - ajz * fy) + tjx, -(ajz * fx - ajx * fz) + tjy, -(ajx * fy - ajy * fx) + tjz,
+            delta / min(ri, rj))
 
 
 @jit(**PARALLEL_JIT)
@@ -187,7 +183,7 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
             body_pos, body_vel, body_angvel, body_quat, body_mass, body_inertia,
             body_material, body_first,
             sphere_body, sphere_pos, sphere_radius,
-            pairs, pair_hist, pair_out, pair_first, pair_index, pair_side,
+            pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
             wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
             wall_origin, wall_material, wall_hist,
             e_eff, g_eff, beta, mu_s, mu_r,
@@ -195,10 +191,9 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
             body_force, body_torque, body_contacts, body_overlap):
     m = pairs.shape[0]
     nb = body_pos.shape[0]
-    # ---- 1. sphere-sphere pairs: one pair per iteration, results into pair_out[k]. On one
-    # thread each touching pair also adds its results to its two bodies at once, in pair order,
-    # which is the order of the body loop's gather: the same sums, bit for bit, without the
-    # gather's second pass over pair_out
+    # ---- 1. sphere-sphere pairs, one per iteration. On one thread each touching pair adds its
+    # results to its two bodies at once, in pair order, which is the order in which the body
+    # loop reads the slots: the same sums, bit for bit, without the slots' write and read
     # (`direct` is the caller's: True when it runs on one thread; either value gives the same
     # bits, it only picks the faster path)
     if direct:
@@ -209,30 +204,63 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
             body_contacts[b] = 0
             body_overlap[b] = 0.0
         for k in range(m):
-            if not _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass,
-                                 body_material, sphere_body, sphere_pos, sphere_radius, pairs,
-                                 pair_hist, pair_out, e_eff, g_eff, beta, mu_s, mu_r,
-                                 clip_attractive, limit_mode, rolling_model):
+            touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
+                k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
+                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+                e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
+            if not touch:
                 continue
             bi = sphere_body[pairs[k, 0]]
             bj = sphere_body[pairs[k, 1]]
-            for c in range(3):
-                body_force[bi, c] += pair_out[k, c]
-                body_torque[bi, c] += pair_out[k, 3 + c]
-                body_force[bj, c] -= pair_out[k, c]
-                body_torque[bj, c] += pair_out[k, 6 + c]
+            body_force[bi, 0] += fx
+            body_force[bi, 1] += fy
+            body_force[bi, 2] += fz
+            body_torque[bi, 0] += tix
+            body_torque[bi, 1] += tiy
+            body_torque[bi, 2] += tiz
+            body_force[bj, 0] -= fx
+            body_force[bj, 1] -= fy
+            body_force[bj, 2] -= fz
+            body_torque[bj, 0] += tjx
+            body_torque[bj, 1] += tjy
+            body_torque[bj, 2] += tjz
             body_contacts[bi] += 1
             body_contacts[bj] += 1
-            body_overlap[bi] = max(body_overlap[bi], pair_out[k, 10])
-            body_overlap[bj] = max(body_overlap[bj], pair_out[k, 10])
+            body_overlap[bi] = max(body_overlap[bi], rel)
+            body_overlap[bj] = max(body_overlap[bj], rel)
     else:
+        # each pair writes what it gives each of its bodies into that body's slot, so that the
+        # body loop reads its own slots in order
         for k in prange(m):
-            _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass,
-                          body_material, sphere_body, sphere_pos, sphere_radius, pairs,
-                          pair_hist, pair_out, e_eff, g_eff, beta, mu_s, mu_r,
-                          clip_attractive, limit_mode, rolling_model)
+            touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
+                k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
+                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+                e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
+            ei = pair_slot[k, 0]
+            ej = pair_slot[k, 1]
+            if not touch:
+                slot_out[ei, 7] = 0.0
+                slot_out[ej, 7] = 0.0
+                continue
+            slot_out[ei, 0] = fx
+            slot_out[ei, 1] = fy
+            slot_out[ei, 2] = fz
+            slot_out[ei, 3] = tix
+            slot_out[ei, 4] = tiy
+            slot_out[ei, 5] = tiz
+            slot_out[ei, 6] = rel
+            slot_out[ei, 7] = pair_overlap[k]
+            # -F on j: x + (-F) is x - F to the bit
+            slot_out[ej, 0] = -fx
+            slot_out[ej, 1] = -fy
+            slot_out[ej, 2] = -fz
+            slot_out[ej, 3] = tjx
+            slot_out[ej, 4] = tjy
+            slot_out[ej, 5] = tjz
+            slot_out[ej, 6] = rel
+            slot_out[ej, 7] = pair_overlap[k]
 
-    # ---- 2. bodies: gather pairs in a fixed order (done above on one thread), then own wall
+    # ---- 2. bodies: sum their slots in order (done above on one thread), then own wall
     # contacts, then gravity
     nw = wall_kind.shape[0]
     for b in prange(nb):
@@ -246,27 +274,18 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
         deepest = body_overlap[b] if direct else 0.0
         if not direct:
             for e in range(pair_first[b], pair_first[b + 1]):
-                k = pair_index[e]
                 # pairs not touching are skipped, not summed as zeros: the same bits, since a sum
                 # that starts at +0.0 is never -0.0, and x + 0.0 == x for every other x
-                if pair_out[k, 9] <= 0.0:
+                if slot_out[e, 7] <= 0.0:
                     continue
                 touching += 1
-                deepest = max(deepest, pair_out[k, 10])
-                if pair_side[e] > 0:
-                    fbx += pair_out[k, 0]
-                    fby += pair_out[k, 1]
-                    fbz += pair_out[k, 2]
-                    tbx += pair_out[k, 3]
-                    tby += pair_out[k, 4]
-                    tbz += pair_out[k, 5]
-                else:
-                    fbx -= pair_out[k, 0]
-                    fby -= pair_out[k, 1]
-                    fbz -= pair_out[k, 2]
-                    tbx += pair_out[k, 6]
-                    tby += pair_out[k, 7]
-                    tbz += pair_out[k, 8]
+                deepest = max(deepest, slot_out[e, 6])
+                fbx += slot_out[e, 0]
+                fby += slot_out[e, 1]
+                fbz += slot_out[e, 2]
+                tbx += slot_out[e, 3]
+                tby += slot_out[e, 4]
+                tbz += slot_out[e, 5]
         mb = body_mass[b]
         matb = body_material[b]
         wbx = body_angvel[b, 0]
@@ -346,12 +365,13 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
             (`dem_core.materials`).
         dt: time step [s] (for the tangential spring increment).
         gravity: acceleration [m/s^2].
-        pair_index: (first, index, side) from `dem_core.neighbours.body_contact_index`
-            (built here when None).
+        pair_index: (first, slot) from `dem_core.neighbours.body_contact_index` (built here
+            when None).
         period: axial period along z [m] (0: not periodic): each pair is taken between sphere
             i and the nearest image of sphere j (`dem_core.neighbours`).
 
-    Returns (force (nb,3) [N], torque (nb,3) [N m], contacts (nb,) int32, pair_out (m,11)).
+    Returns (force (nb,3) [N], torque (nb,3) [N m], contacts (nb,) int32, pair overlap (m,) [m],
+    0 for a pair not touching).
     """
     nb, ns = state.n_bodies, state.n_spheres
     pairs = np.ascontiguousarray(pairs, dtype=np.int32)
@@ -375,17 +395,19 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     torque = np.zeros((nb, 3))
     contacts = np.zeros(nb, dtype=np.int32)
     overlap = np.zeros(nb)
-    pair_out = np.zeros((pairs.shape[0], PAIR_OUT_COLUMNS))
+    pair_overlap = np.zeros(pairs.shape[0])
+    slot_out = np.zeros((2 * pairs.shape[0], SLOT_COLUMNS))
+    first, slot = pair_index
     g = np.asarray(gravity, dtype=float)
     _forces(float(dt), 0.0, numba.get_num_threads() == 1, g[0], g[1], g[2],
             neighbours.kernel_period(period),
             state.body_pos, state.body_vel, state.body_angvel, state.body_quat,
             state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
-            state.sphere_radius, pairs, pair_history, pair_out, *pair_index,
+            state.sphere_radius, pairs, pair_history, pair_overlap, slot_out, first, slot,
             walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
             walls.origin, walls.material, wall_history,
             interactions.E_eff, interactions.G_eff, interactions.beta,
             interactions.static_friction, interactions.rolling_friction,
             bool(clip_attractive), int(limit_mode), int(rolling_model),
             force, torque, contacts, overlap)
-    return force, torque, contacts, pair_out
+    return force, torque, contacts, pair_overlap

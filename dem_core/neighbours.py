@@ -47,10 +47,12 @@ the nearest-image displacement, the true one (no sphere moves half a period betw
 wrapping a body into the period neither triggers a rebuild nor changes a key: the contact
 history, keyed by sphere ids, survives the wrap.
 
-Per-body gathering: `body_contact_index` gives, for each body, the indices of the pairs it
-takes part in (ascending pair index) and the side (+1: the body holds sphere i, the force on
-it is the pair force; -1: it holds sphere j, the force is minus the pair force). Summing in
-this order is race-free under prange and independent of the thread count.
+Per-body gathering: `body_contact_index` gives each body a run of slots, one per pair it takes
+part in, in ascending pair order (CSR: body b's slots are ``first[b]:first[b + 1]``), and each
+pair its two slots (``slot[k, 0]`` in the body of sphere i, ``slot[k, 1]`` in that of sphere
+j). The force kernel writes each pair's contribution to each of its bodies into that body's
+slot, and each body then sums its own slots in order: contiguous reads, race-free under prange,
+and the same sum order for any thread count.
 
 Signatures:
 
@@ -59,7 +61,7 @@ Signatures:
   (same-body pairs skipped, no body stage) that returns the identical list.
 - ``NeighbourList`` fields: ``pairs`` (m, 2) int32; ``sphere_first`` (ns + 1,) int32 (pairs
   whose first sphere is i are ``sphere_first[i]:sphere_first[i + 1]``); ``body_pair_first``
-  (nb + 1,) int32, ``body_pair_index`` (2m,) int32, ``body_pair_side`` (2m,) int8 (see above);
+  (nb + 1,) int32, ``body_pair_slot`` (m, 2) int32 (see above);
   ``ref_pos`` (ns, 3) sphere positions at build [m]; ``skin`` [m]; ``n_body_pairs`` (body
   pairs that passed the cull; -1 for method "spheres"); ``period`` [m] (0: not periodic).
   ``NeighbourList.needs_rebuild(sphere_pos) -> bool``.
@@ -74,7 +76,7 @@ Signatures:
   ``period`` is a float > 0 or None (not periodic: Numba prunes the image arithmetic at compile
   time, so that version is the period-free code), ``kernel_period(L)`` converts 0 to None;
   ``_remap_history(old_pairs, old_history, new_pairs, new_history)``;
-  ``_body_contact_index(pairs, sphere_body, nb) -> (first, index, side)``.
+  ``_body_contact_index(pairs, sphere_body, nb) -> (first, slot)``.
 """
 from __future__ import annotations
 
@@ -493,18 +495,15 @@ def _body_contact_index(pairs, sphere_body, nb):
     for b in range(nb):
         first[b + 1] += first[b]
     fill = first[:-1].copy()
-    index = np.empty(2 * m, dtype=np.int32)
-    side = np.empty(2 * m, dtype=np.int8)
-    for p in range(m):  # ascending p: each body's list is in pair order
+    slot = np.empty((m, 2), dtype=np.int32)
+    for p in range(m):  # ascending p: each body's slots are in pair order
         bi = sphere_body[pairs[p, 0]]
-        index[fill[bi]] = p
-        side[fill[bi]] = 1
+        slot[p, 0] = fill[bi]
         fill[bi] += 1
         bj = sphere_body[pairs[p, 1]]
-        index[fill[bj]] = p
-        side[fill[bj]] = -1
+        slot[p, 1] = fill[bj]
         fill[bj] += 1
-    return first, index, side
+    return first, slot
 
 
 @dataclass(frozen=True)
@@ -514,8 +513,7 @@ class NeighbourList:
     pairs: np.ndarray
     sphere_first: np.ndarray
     body_pair_first: np.ndarray
-    body_pair_index: np.ndarray
-    body_pair_side: np.ndarray
+    body_pair_slot: np.ndarray
     ref_pos: np.ndarray
     skin: float
     n_body_pairs: int
@@ -608,8 +606,8 @@ def build_neighbour_list(state: State, skin: float, method: str = "bodies",
             state.sphere_pos, state.sphere_radius, state.sphere_body, skin,
             max(1, MAX_CELLS_PER_BODY * state.n_spheres), kernel_period(period))
         n_body_pairs = -1  # no body stage
-    first, index, side = _body_contact_index(pairs, state.sphere_body, nb)
-    return NeighbourList(pairs, sphere_first, first, index, side, state.sphere_pos.copy(),
+    first, slot = _body_contact_index(pairs, state.sphere_body, nb)
+    return NeighbourList(pairs, sphere_first, first, slot, state.sphere_pos.copy(),
                          skin, int(n_body_pairs), period)
 
 
@@ -640,7 +638,8 @@ def remap_history(old_pairs, old_history, new_pairs) -> np.ndarray:
 
 
 def body_contact_index(pairs, sphere_body, n_bodies):
-    """(first (nb+1,), index (2m,), side (2m,)) CSR of each body's pairs, in pair order."""
+    """(first (nb+1,), slot (m, 2)): body b's pair slots are first[b]:first[b+1], in pair order;
+    pair k sits at slot[k, 0] in its sphere i's body and at slot[k, 1] in sphere j's."""
     pairs = _keys("pairs", pairs)
     sphere_body = np.ascontiguousarray(sphere_body, dtype=np.int32)
     if pairs.size and (pairs.min() < 0 or pairs.max() >= sphere_body.shape[0]):

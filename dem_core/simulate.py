@@ -303,7 +303,7 @@ def _overlaps(engine):
     """Relative overlaps of the touching sphere pairs now (delta / smaller radius)."""
     if engine.pairs.shape[0] == 0:
         return np.zeros(0)
-    d = engine.pair_out[:, 9]
+    d = engine.pair_overlap
     r = engine.state.sphere_radius
     rel = d / np.minimum(r[engine.pairs[:, 0]], r[engine.pairs[:, 1]])
     return rel[d > 0]

@@ -131,8 +131,8 @@ def test_force_loop_matches_naive_twin():
     whist = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
     dt, g = 2e-6, (0.0, -3.0, -9.81)
     F_ref, T_ref, h_ref, wh_ref = _naive_forces(state, pairs, hist, walls, whist, inter, dt, g)
-    F, T, contacts, pair_out = FL.compute_forces(state, pairs, hist, walls, whist, inter, dt, g)
-    n_pair_contacts = int(np.count_nonzero(pair_out[:, 9] > 0))
+    F, T, contacts, pair_overlap = FL.compute_forces(state, pairs, hist, walls, whist, inter, dt, g)
+    n_pair_contacts = int(np.count_nonzero(pair_overlap > 0))
     assert n_pair_contacts > 20 and np.count_nonzero(W.contact(walls, state.sphere_pos, state.sphere_radius)["overlap"]) > 10
     scale_f = np.abs(F_ref).max()
     scale_t = np.abs(T_ref).max()
@@ -161,10 +161,10 @@ def test_force_loop_matches_naive_twin_with_a_periodic_axis():
     whist = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
     dt, g = 2e-6, (0.0, -3.0, -9.81)
     F_ref, T_ref, h_ref, wh_ref = _naive_forces(state, pairs, hist, walls, whist, inter, dt, g, period=L)
-    F0, _, _, out0 = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g)
-    F, T, contacts, pair_out = FL.compute_forces(state, pairs, hist, walls, whist, inter, dt, g, period=L)
-    across = (pair_out[:, 9] > 0) & (out0[:, 9] == 0)
-    assert np.count_nonzero(pair_out[:, 9] > 0) > 20 and np.count_nonzero(across) > 5
+    F0, _, _, overlap0 = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g)
+    F, T, contacts, pair_overlap = FL.compute_forces(state, pairs, hist, walls, whist, inter, dt, g, period=L)
+    across = (pair_overlap > 0) & (overlap0 == 0)
+    assert np.count_nonzero(pair_overlap > 0) > 20 and np.count_nonzero(across) > 5
     np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-11 * np.abs(F_ref).max())
     np.testing.assert_allclose(T, T_ref, rtol=0, atol=1e-11 * np.abs(T_ref).max())
     np.testing.assert_allclose(hist, h_ref, rtol=0, atol=1e-18)
@@ -182,9 +182,9 @@ def test_force_loop_newton_third_law_without_walls_and_gravity():
     inter.rolling_friction[:] = 0.0
     walls = W.wall_arrays([], {})
     hist = np.zeros((pairs.shape[0], 3))
-    F, T, _, pair_out = FL.compute_forces(state, pairs, hist, walls, np.zeros((state.n_spheres, 0, 3)),
+    F, T, _, pair_overlap = FL.compute_forces(state, pairs, hist, walls, np.zeros((state.n_spheres, 0, 3)),
                                           inter, 1e-6, (0, 0, 0))
-    assert np.count_nonzero(pair_out[:, 9]) > 20
+    assert np.count_nonzero(pair_overlap) > 20
     np.testing.assert_allclose(F.sum(0), 0, atol=1e-12 * np.abs(F).max())
     L = (np.cross(state.body_pos, F) + T).sum(0)
     np.testing.assert_allclose(L, 0, atol=1e-12 * np.abs(T).max() + 1e-12 * np.abs(np.cross(state.body_pos, F)).max())

@@ -155,8 +155,8 @@ def test_output_is_bitwise_identical_across_runs_and_thread_counts():
         numba.set_num_threads(old)
     for a, b in ((one, two), (two, again), (one_s, two_s), (one, one_s)):
         assert a.pairs.tobytes() == b.pairs.tobytes()
-        assert a.body_pair_index.tobytes() == b.body_pair_index.tobytes()
-        assert a.body_pair_side.tobytes() == b.body_pair_side.tobytes()
+        assert a.body_pair_first.tobytes() == b.body_pair_first.tobytes()
+        assert a.body_pair_slot.tobytes() == b.body_pair_slot.tobytes()
 
 
 def test_body_contact_index_matches_plain_loop():
@@ -164,9 +164,15 @@ def test_body_contact_index_matches_plain_loop():
     state = _random_packing(rng, 100, _clump(rng, 8), 0.025)
     nl = nbm.build_neighbour_list(state, 0.0)
     ref = naive_body_contacts(nl.pairs, state.sphere_body, state.n_bodies)
+    # invert the slots: which (pair, side) each of body b's slots holds, in slot order
+    held = {}
+    for k, (ei, ej) in enumerate(nl.body_pair_slot.tolist()):
+        held[ei] = (k, 1)
+        held[ej] = (k, -1)
+    assert sorted(held) == list(range(2 * nl.pairs.shape[0]))   # every slot used once
+    assert nl.pairs.shape[0] > 50
     for b in range(state.n_bodies):
-        sl = slice(nl.body_pair_first[b], nl.body_pair_first[b + 1])
-        got = list(zip(nl.body_pair_index[sl].tolist(), nl.body_pair_side[sl].tolist()))
+        got = [held[e] for e in range(nl.body_pair_first[b], nl.body_pair_first[b + 1])]
         assert got == ref[b]
 
 

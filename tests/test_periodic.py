@@ -44,7 +44,7 @@ def test_two_spheres_touching_across_the_boundary_feel_the_hertz_force():
     E = 2 * m.shear_modulus * (1 + m.poisson_ratio)
     e_star = E / (2 * (1 - m.poisson_ratio ** 2))     # 1.5385e6 Pa at G = 1 MPa, nu = 0.35
     f_ref = 4 / 3 * e_star * math.sqrt(r / 2) * 0.001 ** 1.5   # 1.7762e-3 N
-    assert out[0, 9] == pytest.approx(0.001, rel=1e-12)
+    assert out[0] == pytest.approx(0.001, rel=1e-12)
     # the force on the sphere at z = 0.001 points away from the other one's image at -0.001: +z
     np.testing.assert_allclose(F[0], [0, 0, f_ref], rtol=1e-12, atol=1e-12 * f_ref)
     np.testing.assert_allclose(F[1], -F[0], rtol=0, atol=0)
