@@ -222,7 +222,8 @@ def _mpi(ranks):
     return cmd
 
 
-def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, settle_s=0.3, wave_fraction=0.12):
+def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, settle_s=0.3, wave_fraction=0.12,
+                 bed="insert"):
     """Run the exported deck; returns {loop_s of the timed run, atoms, wall_s, folder}."""
     from dem_core.export import export_case, write_liggghts
     case = export_case(cfg)
@@ -231,7 +232,7 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     if ranks > 1:  # split along x for a slice, along the axis for a long drum
         procs = f"{ranks} 1 1" if case.drum.periodic or case.drum.length < 0.1 else f"1 1 {ranks}"
     exp = write_liggghts(case, work, processors=procs, dump=dump, timing_steps=0 if dump else steps,
-                         settle_s=settle_s, wave_fraction=wave_fraction)
+                         settle_s=settle_s, wave_fraction=wave_fraction, bed=bed)
     t0 = time.perf_counter()
     # one rank: the CPU time of the timed run too (utime + stime of the process, read from /proc when
     # LIGGGHTS announces that run and when it reports its loop time): robust to a loaded machine
@@ -382,8 +383,9 @@ def run_seedcal(cfg, steps, layer, threads=(1, 2), timeout=3600):
 
 
 # ---------------------------------------------------------------------------------------------
-def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedcal", "liggghts")):
-    """Steady angles of both codes (or of `codes`) for `angle_s` of turning, on the same estimator."""
+def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedcal", "liggghts"), bed="insert"):
+    """Steady angles of both codes (or of `codes`) for `angle_s` of turning, on the same estimator
+    (bed "seedcal": LIGGGHTS starts from seedcal's own initial bed, `dem_core.export.liggghts_deck`)."""
     from dataclasses import replace as dc_replace
     from dem_core.angle_series import analyse_frames
     from dem_core.dumps import read_liggghts
@@ -401,7 +403,7 @@ def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedca
                           "frames": len(s.angle_series)}
     if "liggghts" not in codes:
         return out
-    lig = run_liggghts(c, ranks, 0, dump=True, settle_s=settle_s, wave_fraction=wave_fraction)
+    lig = run_liggghts(c, ranks, 0, dump=True, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed)
     case = lig["case"]
     frames = read_liggghts(os.path.join(lig["folder"], "dump.drum"), dt=case.dt_s)
     t_turn = lig["phases"]["turning_starts_at"] * case.dt_s   # seedcal's clock: from the start of turning
@@ -417,11 +419,13 @@ def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedca
     return out
 
 
-def packing_summary(name, per_seed):
+def packing_summary(name, per_seed, paired=False):
     """Each code's mean steady angle over packings with its standard error (the spread between
     packings: a slipping bed keeps the angle its packing settled to, so packings, not frames,
     are the independent samples), and the difference of the two means with its standard error
-    (the codes' packings are independent: sqrt(se1^2 + se2^2))."""
+    (the codes' packings are independent: sqrt(se1^2 + se2^2)); `paired` (both codes started
+    from the same bed per seed): also the mean of the per-packing differences and its standard
+    error from their spread."""
     lines, means = [], {}
     for code in per_seed[0]:
         x = np.array([a[code]["angle_mean_deg"] for a in per_seed])
@@ -433,6 +437,10 @@ def packing_summary(name, per_seed):
         (ms, ss), (ml, sl) = means["seedcal"], means["liggghts"]
         lines.append(f"{name:4s} difference seedcal - LIGGGHTS over packings: {ms - ml:+.2f} deg "
                      f"(s.e. {np.hypot(ss, sl):.2f})")
+        if paired:
+            d = np.array([a["seedcal"]["angle_mean_deg"] - a["liggghts"]["angle_mean_deg"] for a in per_seed])
+            lines.append(f"{name:4s} paired (same bed per seed): mean difference {d.mean():+.2f} deg (s.e. "
+                         f"{d.std(ddof=1) / np.sqrt(d.size):.2f}, s.d. {d.std(ddof=1):.2f})")
     return "\n".join(lines)
 
 
@@ -454,6 +462,10 @@ def main(argv=None):
     ap.add_argument("--angle-seeds", type=int, nargs="+", default=[1],
                     help="packing seeds (run.seed) for the angle comparison: each code fills its own bed per "
                          "seed; with two or more, the means over packings and their standard errors")
+    ap.add_argument("--angle-bed", choices=["insert", "seedcal"], default="insert",
+                    help="LIGGGHTS's initial bed for the angles: its own insertion in waves, or seedcal's own "
+                         "random insertion (spheres only), so that both codes settle the same bed and each "
+                         "packing gives a paired difference")
     ap.add_argument("--angle-codes", nargs="+", default=["seedcal", "liggghts"], choices=["seedcal", "liggghts"],
                     help="run the angle of these codes only (e.g. the two in parallel processes)")
     ap.add_argument("--_seedcal", help=argparse.SUPPRESS)
@@ -503,12 +515,14 @@ def main(argv=None):
                       f"and the rest {p['rest_us']:.0f}", flush=True)
     if args.angle:
         print(f"\nsteady angles ({args.angle_s:g} s of turning, LIGGGHTS on {max(args.ranks)} ranks; same estimator; "
-              f"packing seeds {' '.join(map(str, args.angle_seeds))})")
+              f"packing seeds {' '.join(map(str, args.angle_seeds))}; LIGGGHTS's initial bed: "
+              f"{'seedcal' + chr(39) + 's own' if args.angle_bed == 'seedcal' else 'its own insertion'})")
         for name in args.angle_cases:
             per_seed = []
             for seed in args.angle_seeds:
                 cfg = case_config(name, args.fill_s, args.spin_up_s, extra=[f"run.seed={seed}"])
-                a = angles(cfg, args.angle_s, max(args.ranks), args.settle_s, args.wave_fraction, args.angle_codes)
+                a = angles(cfg, args.angle_s, max(args.ranks), args.settle_s, args.wave_fraction, args.angle_codes,
+                           bed=args.angle_bed)
                 per_seed.append(a)
                 for code, d in a.items():
                     sem = "n/a" if d["sem"] is None else f"{d['sem']:.2f}"
@@ -520,7 +534,7 @@ def main(argv=None):
                           f"{a['seedcal']['angle_mean_deg'] - a['liggghts']['angle_mean_deg']:+.2f} deg (steady means)",
                           flush=True)
             if len(per_seed) > 1:
-                print(packing_summary(name, per_seed), flush=True)
+                print(packing_summary(name, per_seed, paired=args.angle_bed == "seedcal"), flush=True)
     return 0
 
 

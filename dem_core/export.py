@@ -546,7 +546,7 @@ def multisphere_template(fix_id, seed, path, template, density, inertia_tensor=N
 
 
 def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, timing_steps=0,
-                  settle_s=0.3, wave_fraction=0.12) -> tuple:
+                  settle_s=0.3, wave_fraction=0.12, bed="insert") -> tuple:
     """(deck text, {auxiliary file name: text}, notes, phases) of the LIGGGHTS case of `case`.
 
     segments : facets of the cylinder (default: `_segments_for`); processors : "Px Py Pz" or
@@ -555,7 +555,11 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     benchmarks: its "Loop time" line times it alone); settle_s : settling after the last
     insertion wave, at least [s] (the fill lasts ``time.fill_s`` or longer); wave_fraction : solid
     fraction of the insertion box filled by one wave (more: fewer waves, but LIGGGHTS may place
-    fewer than asked; it says so in its log).
+    fewer than asked; it says so in its log); bed : "insert" (LIGGGHTS inserts the particles
+    in waves, as above) or "seedcal" (spheres only: LIGGGHTS starts from seedcal's own random
+    insertion, the bed `simulate_drum` starts from, `_seedcal_bed`, written to ``bed.in``, and
+    settles it for ``time.fill_s`` as seedcal does; settle_s and wave_fraction then do nothing),
+    so that both codes settle the same initial bed.
     """
     if not (isinstance(wave_fraction, (int, float)) and 0 < wave_fraction < 0.5):
         raise InputError(f"wave_fraction: {wave_fraction!r} must be in (0, 0.5)")
@@ -563,6 +567,11 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         raise InputError(f"settle_s: {settle_s!r} must be >= 0 [s]")
     if isinstance(timing_steps, bool) or int(timing_steps) != timing_steps or timing_steps < 0:
         raise InputError(f"timing_steps: {timing_steps!r} must be a whole number >= 0")
+    if bed not in ("insert", "seedcal"):
+        raise InputError(f"bed: {bed!r} is not 'insert' or 'seedcal'")
+    if bed == "seedcal" and case.particles.shape != "sphere":
+        raise InputError("bed = 'seedcal': only for particles.shape = sphere (the deck places clumps "
+                         "through fix insert, not at given positions)")
     cfg, drum, st = case.config, case.drum, case.steps
     types = case.materials
     tid = {m: i + 1 for i, m in enumerate(types)}
@@ -616,7 +625,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     spare = max(2, int(math.ceil(0.5 * waves)))
     ins_steps = (waves + spare) * every
     settle_steps = int(math.ceil(settle_s / case.dt_s))
-    fill_steps = max(st["fill"], ins_steps + settle_steps)
+    # seedcal's bed: settled for seedcal's fill, no insertion phase
+    fill_steps = st["fill"] if bed == "seedcal" else max(st["fill"], ins_steps + settle_steps)
     omega = abs(drum.omega)
     axis = f"0. 0. {1 if drum.direction > 0 else -1}."
     flags, mat_cmds = material_commands(case.table, types)
@@ -675,34 +685,46 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         w(f"fix {m} all mesh/surface file drum_{m}.stl type {mesh_type[m]}")
     w(f"fix walls all wall/gran {model} mesh n_meshes {len(meshes)} meshes {' '.join(meshes)}{tail}")
     rho = case.particles.density
-    pnames = []
-    for k, t in enumerate(tpls):
-        if multi:
-            w(multisphere_template(f"pts{k}", seeds[k], f"template_{k}.txt", t, rho, multisphere_type=k + 1))
-        else:
-            w(f"fix pts{k} all particletemplate/sphere {seeds[k]} atom_type 1 density constant {_f(rho)} "
-              f"radius constant {_f(t.sphere_radius[0])}")
-        pnames.append(f"pts{k} {_f(1.0 / len(tpls))}")
-    # numberbased: seedcal draws each body's template uniformly by number (plain 'discrete' is by mass)
-    w(f"fix pdd1 all particledistribution/discrete/numberbased {seeds[-2]} {len(tpls)} {' '.join(pnames)}")
-    w(f"region ins block {_f(-half_x)} {_f(half_x)} {_f(yb)} {_f(yt)} {_f(box_z[0])} {_f(box_z[1])} units box")
-    orient = " orientation random" if multi else ""
-    w(f"# {case.n_particles} particles in {waves} wave(s) of {per_wave}, one every {every} steps "
-      f"({spare} spare waves in case some fall short)")
-    w(f"fix ins all insert/rate/region seed {seeds[-1]} distributiontemplate pdd1 nparticles {case.n_particles} "
-      f"particlerate {_f(per_wave / (every * case.dt_s))} insert_every {every} overlapcheck yes all_in yes "
-      f"vel constant 0. 0. 0.{orient} region ins ntry_mc 100000")
+    if bed == "seedcal":
+        state, _ = _seedcal_bed(case)
+        aux["bed.in"] = _bed_commands(state, rho, _stamp_line(case))
+        w(f"# the bed: seedcal's own random insertion of {state.n_bodies} spheres (bed.in), settled as seedcal's")
+        w("include bed.in")
+    else:
+        pnames = []
+        for k, t in enumerate(tpls):
+            if multi:
+                w(multisphere_template(f"pts{k}", seeds[k], f"template_{k}.txt", t, rho, multisphere_type=k + 1))
+            else:
+                w(f"fix pts{k} all particletemplate/sphere {seeds[k]} atom_type 1 density constant {_f(rho)} "
+                  f"radius constant {_f(t.sphere_radius[0])}")
+            pnames.append(f"pts{k} {_f(1.0 / len(tpls))}")
+        # numberbased: seedcal draws each body's template uniformly by number (plain 'discrete' is by mass)
+        w(f"fix pdd1 all particledistribution/discrete/numberbased {seeds[-2]} {len(tpls)} {' '.join(pnames)}")
+        w(f"region ins block {_f(-half_x)} {_f(half_x)} {_f(yb)} {_f(yt)} {_f(box_z[0])} {_f(box_z[1])} units box")
+        orient = " orientation random" if multi else ""
+        w(f"# {case.n_particles} particles in {waves} wave(s) of {per_wave}, one every {every} steps "
+          f"({spare} spare waves in case some fall short)")
+        w(f"fix ins all insert/rate/region seed {seeds[-1]} distributiontemplate pdd1 nparticles {case.n_particles} "
+          f"particlerate {_f(per_wave / (every * case.dt_s))} insert_every {every} overlapcheck yes all_in yes "
+          f"vel constant 0. 0. 0.{orient} region ins ntry_mc 100000")
     w("fix integr all multisphere" if multi else "fix integr all nve/sphere")
     w("thermo_style custom step atoms ke")
     w(f"thermo {max(1, st['fill'] // 10)}")
     w("thermo_modify lost ignore norm no flush yes")   # flushed: progress visible while it runs
-    w(f"# fill: insertion ({ins_steps} steps), then settling with the drum at rest (to step {fill_steps})")
-    w(f"run {ins_steps}")
-    w("variable placed equal f_ins[1]")   # the count fix insert placed (its global vector)
-    w(f'print "seedcal: inserted ${{placed}} of {case.n_particles} particles"')
-    w("unfix ins")
-    if fill_steps > ins_steps:
-        w(f"run {fill_steps - ins_steps}")
+    if bed == "seedcal":
+        w(f"# fill: settling with the drum at rest ({fill_steps} steps, seedcal's fill)")
+        w(f"run {fill_steps}")
+        w("variable placed equal atoms")
+        w(f'print "seedcal: inserted ${{placed}} of {case.n_particles} particles"')
+    else:
+        w(f"# fill: insertion ({ins_steps} steps), then settling with the drum at rest (to step {fill_steps})")
+        w(f"run {ins_steps}")
+        w("variable placed equal f_ins[1]")   # the count fix insert placed (its global vector)
+        w(f'print "seedcal: inserted ${{placed}} of {case.n_particles} particles"')
+        w("unfix ins")
+        if fill_steps > ins_steps:
+            w(f"run {fill_steps - ins_steps}")
     w(f"# spin-up: the angular velocity ramps linearly to {_f(omega)} rad/s over {st['spin_up']} steps "
       "(seedcal: in 1 ms steps)")
     if st["spin_up"] > 0:
@@ -736,13 +758,30 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         notes.append("drum.periodic: a periodic boundary in z (boundary f f p)")
     notes += [f"the wall is a {n_seg}-gon of {axial} ring(s): largest gap to the cylinder {sag * 1e6:.3g} um "
              f"({100 * sag / r_min:.2g} % of the smallest sphere radius)",
-             f"LIGGGHTS fills for {fill_steps} steps ({_f(fill_steps * case.dt_s)} s: {waves} insertion wave(s), "
-             f"{spare} spare ones, and "
-             f">= {settle_s:g} s of settling), seedcal for {st['fill']} (its random insertion places the whole count at once); "
-             f"both count the angle series' time from the start of turning"]
+             (f"LIGGGHTS starts from seedcal's own random insertion (bed.in) and settles it for {fill_steps} steps, "
+              f"as seedcal does" if bed == "seedcal" else
+              f"LIGGGHTS fills for {fill_steps} steps ({_f(fill_steps * case.dt_s)} s: {waves} insertion wave(s), "
+              f"{spare} spare ones, and >= {settle_s:g} s of settling), seedcal for {st['fill']} (its random "
+              f"insertion places the whole count at once)") + "; both count the angle series' time from the start "
+             "of turning"]
     phases = {"fill": fill_steps, "spin_up": st["spin_up"], "timing": int(timing_steps),
               "turning": st["turning"] - st["spin_up"], "turning_starts_at": fill_steps}
     return "\n".join(L_) + "\n", aux, notes, phases
+
+
+def _bed_commands(state, density, stamp) -> str:
+    """LIGGGHTS commands that create `state`'s spheres (atom type 1, at rest) with their
+    diameters and `density` (diameter before density: LIGGGHTS sets each mass from both)."""
+    lines = [f"# seedcal's random insertion: {state.n_spheres} spheres; {stamp}"]
+    for x, y, z in state.sphere_pos.tolist():
+        lines.append(f"create_atoms 1 single {x!r} {y!r} {z!r} units box")
+    d = 2.0 * state.sphere_radius
+    if np.all(d == d[0]):
+        lines.append(f"set group all diameter {float(d[0])!r}")
+    else:   # atom ids follow the order of creation
+        lines += [f"set atom {k + 1} diameter {v!r}" for k, v in enumerate(d.tolist())]
+    lines.append(f"set group all density {_f(density)}")
+    return "\n".join(lines) + "\n"
 
 
 def write_liggghts(case: DrumCase, out_dir, **options) -> ExportResult:
@@ -863,15 +902,24 @@ print("seedcal export: %d bodies, %d frames" % (len(rows), len(frames)))
 '''
 
 
+def _seedcal_bed(case: DrumCase):
+    """(state, particles): the bed `dem_core.simulate.simulate_drum` starts from for this case
+    and seed (`dem_core.simulate.initial_bed`), with the case's count (``particles.count = auto``:
+    seedcal overfills and trims its own bed, so that one is not this)."""
+    from dem_core import simulate as S
+    count = None if case.config["particles.count"] != "auto" else case.n_particles
+    return S.initial_bed(case.config, count=count)
+
+
 def write_yade(case: DrumCase, out_dir, *, segments=None) -> ExportResult:
     """Write a Yade script ``drum_yade.py`` for `case`: the same materials, pair friction and
     restitution (Hertz-Mindlin with seedcal's damping), clump templates (with seedcal's union
     mass and inertia), the drum's STL meshes rotating about z, the time step, and the initial bed
-    of seedcal's own random insertion (``bodies.csv``: template, position, quaternion); a frame
+    of seedcal's own random insertion (``bodies.csv``: template, position, quaternion;
+    `_seedcal_bed`); a frame
     of x, y, z, r (CSV, `dem_core.dumps.read_csv`) every ``angle.frame_every_s`` after the
     spin-up. Not the same model (the script and `notes` say so): no rolling friction; periodic
     slices are refused."""
-    from dem_core.filling import insert_bodies
     if case.drum.periodic:
         raise InputError("drum.periodic: the Yade export has no periodic slice (set drum.periodic = false)")
     out = _prepare(out_dir)
@@ -886,9 +934,7 @@ def write_yade(case: DrumCase, out_dir, *, segments=None) -> ExportResult:
     files["drum_front.stl"] = atomic.write_text(out / "drum_front.stl", disc_stl(drum.radius, drum.length, n_seg, -1))
     meshes = {"drum_wall.stl": drum.wall_material, "drum_back.stl": drum.back_cap,
               "drum_front.stl": drum.front_cap_material}
-    rng = np.random.default_rng(int(case.config["run.seed"]))
-    parts = case.particles.with_count(case.n_particles, rng)
-    state = insert_bodies(parts, drum.radius, drum.length, rng, materials=0)
+    state, parts = _seedcal_bed(case)
     buf = io.StringIO()
     buf.write(f"# seedcal's random insertion of {state.n_bodies} bodies; {_stamp_line(case)}\n")
     buf.write("template,x,y,z,qw,qx,qy,qz\n")

@@ -447,6 +447,57 @@ def _draw_snapshot(path, snap, title):
 
 
 # ---------------------------------------------------------------------------------------------
+def _draw_particles(cfg, drum, filling, table, rng, count=None):
+    """The particles `simulate_drum` inserts, drawn from `rng` in its order (the templates, then
+    each body's template): (particles with their count, min_count), min_count None unless
+    ``particles.count = auto``, which overfills by `filling.FILL_OVERFILL` to trim the settled
+    bed to the fill ratio later (`dem_core.filling`, 4b) and accepts a jam at min_count.
+    `count` (an int) overrides ``particles.count``."""
+    from dem_core.filling import FILL_OVERFILL, particle_templates
+    rho = table.material(cfg["particles.material"]).density
+    particles = particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
+                                   size=cfg["particles.size"], size_variants=cfg["particles.size_variants"],
+                                   sphere_diameter_m=cfg["particles.sphere_diameter_m"], density=rho, rng=rng)
+    count = cfg["particles.count"] if count is None else int(count)
+    trim = count == "auto"
+    if trim:
+        count = filling.seed_count(drum, particles.mean_volume_m3)
+    filling.check_count(drum, count, particles.mean_volume_m3)
+    min_count = None
+    if trim:
+        min_count = int(count)
+        count = int(math.ceil(count * (1 + FILL_OVERFILL)))
+    return particles.with_count(int(count), rng), min_count
+
+
+def _insert_bed(cfg, drum, table, particles, rng, min_count):
+    """`simulate_drum`'s random insertion of `particles` (the draws after `_draw_particles`):
+    (state at rest, particles), both cut to the bodies placed when an overfill jammed."""
+    from dem_core.filling import ParticleSet, insert_bodies
+    state = insert_bodies(particles, drum.radius, drum.length, rng,
+                          materials=table.index(cfg["particles.material"]), min_count=min_count,
+                          periodic=drum.periodic)
+    if state.n_bodies < particles.n_bodies:   # the overfill jammed: keep what was placed
+        n = state.n_bodies
+        particles = ParticleSet(particles.templates, particles.body_template[:n], particles.shape,
+                                particles.sizes_m, particles.volumes_m3, particles.density, particles.notes)
+    return state, particles
+
+
+def initial_bed(config=None, count=None):
+    """The bed `simulate_drum` starts from for this configuration and seed, before it settles:
+    (`dem_core.state.State` at rest, `dem_core.filling.ParticleSet`). The same draws in the same
+    order, so another code can start from seedcal's own insertion (`dem_core.export`). `count`
+    (an int) overrides ``particles.count``: with ``auto`` seedcal overfills and trims its settled
+    bed, which another code cannot, so a deck passes its own count (then not simulate's bed)."""
+    cfg = _config(config)
+    drum = cfg.drum()
+    table = _interactions(cfg, drum)
+    rng = np.random.default_rng(int(cfg["run.seed"]))
+    particles, min_count = _draw_particles(cfg, drum, cfg.filling(), table, rng, count)
+    return _insert_bed(cfg, drum, table, particles, rng, min_count)
+
+
 def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> DrumResult:
     """Run the drum simulation of `config` (module docstring) and measure its dynamic angle.
 
@@ -468,8 +519,7 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
     """
     from dem_core import angle_series as AS
     from dem_core.angle import dynamic_angle
-    from dem_core.filling import (FILL_OVERFILL, ParticleSet, insert_bodies, measure_bed,
-                                  particle_templates, select_bodies, trim_to_fill)
+    from dem_core.filling import FILL_OVERFILL, ParticleSet, measure_bed, select_bodies, trim_to_fill
     from seedcal.provenance import stamp
 
     t_start = time.perf_counter()
@@ -495,21 +545,9 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
     ckpt_path = out / CHECKPOINT_NAME if out is not None else None
 
     rng = np.random.default_rng(seed)
-    mat_name = cfg["particles.material"]
-    rho = table.material(mat_name).density
-    particles = particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
-                                   size=cfg["particles.size"], size_variants=cfg["particles.size_variants"],
-                                   sphere_diameter_m=cfg["particles.sphere_diameter_m"], density=rho, rng=rng)
-    count = cfg["particles.count"]
-    trim = count == "auto"
-    if trim:
-        count = filling.seed_count(drum, particles.mean_volume_m3)
-    filling.check_count(drum, count, particles.mean_volume_m3)
-    min_count = None
-    if trim:  # overfill, settle, trim to the target fill ratio (dem_core.filling, 4b)
-        min_count = int(count)
-        count = int(math.ceil(count * (1 + FILL_OVERFILL)))
-    particles = particles.with_count(int(count), rng)
+    particles, min_count = _draw_particles(cfg, drum, filling, table, rng)
+    trim = min_count is not None
+    count = particles.n_bodies
 
     loaded = None
     if ckpt_path is not None and resume and ckpt_path.exists():
@@ -523,13 +561,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         state = State(**{k[6:]: np.ascontiguousarray(v) for k, v in arrays.items() if k.startswith("state_")})
         ecfg = _replace(ecfg, dt_s=float(meta["dt_s"]))  # the step of the trimmed bed's engine
     else:
-        state = insert_bodies(particles, drum.radius, drum.length, rng,
-                              materials=table.index(mat_name), min_count=min_count,
-                              periodic=drum.periodic)
-        if state.n_bodies < particles.n_bodies:   # the overfill jammed: keep what was placed
-            count = state.n_bodies
-            particles = ParticleSet(particles.templates, particles.body_template[:count], particles.shape,
-                                    particles.sizes_m, particles.volumes_m3, particles.density, particles.notes)
+        state, particles = _insert_bed(cfg, drum, table, particles, rng, min_count)
+        count = particles.n_bodies
     engine = _build_engine(state, table, walls, ecfg)
     dt = engine.dt_s
     full_omega = engine.walls.omega.copy()

@@ -195,6 +195,36 @@ def test_liggghts_runs_spheres_with_end_caps(tmp_path):
     assert re.search(r"fix walls all wall/gran .* meshes wall back front limitForce on", deck)
 
 
+@needs_liggghts
+def test_liggghts_starts_from_seedcals_own_bed(tmp_path):
+    # bed = "seedcal": LIGGGHTS creates the spheres simulate_drum starts from (same seed, same
+    # draws), with their diameters and density, and settles them for seedcal's fill
+    from dem_core.dumps import read_liggghts
+    from dem_core.simulate import initial_bed
+    cfg = load_config("smoke", sets=["particles.shape=sphere", "drum.length_m=0.03", "particles.count=120",
+                                     "engine.rolling_model=cdt", "run.seed=7", *SHORT])
+    case = export_case(cfg)
+    res = write_liggghts(case, tmp_path, bed="seedcal")
+    deck = (tmp_path / "in.drum").read_text()
+    assert "include bed.in" in deck and "fix ins" not in deck
+    state, _ = initial_bed(cfg)
+    bed = np.array([[float(v) for v in ln.split()[3:6]] for ln in (tmp_path / "bed.in").read_text().splitlines()
+                    if ln.startswith("create_atoms")])
+    assert bed.shape == (120, 3) and np.array_equal(bed, state.sphere_pos)   # repr: every bit
+    assert res.phases["turning_starts_at"] == case.steps["fill"]
+    text = _run_liggghts(tmp_path)
+    assert "seedcal: inserted 120 of 120 particles" in text
+    first = read_liggghts(tmp_path / "dump.drum")[0]
+    assert first.n == 120
+    np.testing.assert_allclose(first.radii, state.sphere_radius, rtol=1e-9)
+    # 3 ms after the start: each sphere has fallen at most g t^2 / 2 = 44 um (+ a little contact),
+    # so every atom is the bed sphere of the same id
+    assert np.abs(first.positions - state.sphere_pos).max() < 1e-4
+    with pytest.raises(InputError, match="only for particles.shape = sphere"):
+        write_liggghts(export_case(load_config("smoke", sets=["drum.length_m=0.04", *SHORT])), tmp_path / "c",
+                       bed="seedcal")
+
+
 # ---------------------------------------------------------------------------------------------
 def _cli(argv, capsys):
     from analysis.cli import main
