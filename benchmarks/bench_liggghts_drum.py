@@ -160,13 +160,23 @@ liggghts_drum_angle_d_a.txt): 32-sphere seeds, seedcal 37.05 +- 0.53, LIGGGHTS 3
 **+1.06 deg**, within the 1.5 deg goal for seeds, both SLIPPING. 4 mm spheres (a second run of
 case a): seedcal 18.25 +- 0.81 deg, the same value to the last digit as the first run (seedcal is
 deterministic, and the speed work changed no bit), LIGGGHTS 17.14 +- 0.82 deg against 18.79 +-
-0.95 in its first run: the same deck on 2 ranks gave angles 1.65 deg apart (MPI runs are not
-bitwise reproducible, and a slipping bed's stick-slip amplifies the difference), far above the
-0.25 deg spread the issue quotes. Against the mean of the two LIGGGHTS runs, 17.97 (SE 0.83 from
-their spread), seedcal is +0.28 deg: inside the 0.5 deg goal, but the uncertainty (about 1 deg)
-is larger than the goal, so this does not show the goal met; longer runs (the SEs fall as
-1/sqrt(time)) or more LIGGGHTS runs would. Case b (the 200 mm drum of spheres, about 25 min
-for seedcal and 15 for LIGGGHTS per 2.5 s of turning here) has no angle comparison.
+0.95 in its first run. CORRECTION: those two LIGGGHTS runs were not of the same deck: the first
+ran with the defaults ``--settle-s 0.3 --wave-fraction 0.12`` and before the spare insertion
+waves, so its bed was filled differently. Run again with the same deck (below), LIGGGHTS gave
+17.14 deg again, to the last printed digit: on this machine a deck on 2 ranks reproduced its
+angle. The 1.65 deg was a difference between fills, not LIGGGHTS's run-to-run spread.
+
+Case a over four packings (``--angle-cases a --angle-seeds 1 2 3 4``, the settings above;
+benchmarks/results/liggghts_drum_angle_a_packings.txt), each code filling its own bed per seed:
+seedcal 18.25, 19.33, 21.37, 19.35 deg; LIGGGHTS 17.14, 19.03, 18.19, 19.11 deg; per seed
++1.11, +0.31, +3.18, +0.23. Means over packings: seedcal 19.57 (s.e. 0.65), LIGGGHTS 18.37 (s.e.
+0.46), difference **+1.21 deg (s.e. 0.80)**; every bed SLIPPING. The spread between packings
+(s.d. 1.3 and 0.9 deg) is the uncertainty that matters for a slipping bed, and the two codes
+fill differently (seedcal: random insertion of the whole count at once, LIGGGHTS: waves), so
+this compares fills as well as physics. ``--angle-bed seedcal`` removes that: LIGGGHTS starts
+from seedcal's own initial bed (`dem_core.export.liggghts_deck`, bed="seedcal") and each packing
+gives a paired difference. Case b (the 200 mm drum of spheres, about 25 min for seedcal and 15
+for LIGGGHTS per 2.5 s of turning here): see below.
 """
 from __future__ import annotations
 
