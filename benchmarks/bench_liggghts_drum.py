@@ -175,8 +175,14 @@ seedcal 18.25, 19.33, 21.37, 19.35 deg; LIGGGHTS 17.14, 19.03, 18.19, 19.11 deg;
 fill differently (seedcal: random insertion of the whole count at once, LIGGGHTS: waves), so
 this compares fills as well as physics. ``--angle-bed seedcal`` removes that: LIGGGHTS starts
 from seedcal's own initial bed (`dem_core.export.liggghts_deck`, bed="seedcal") and each packing
-gives a paired difference. Case b (the 200 mm drum of spheres, about 25 min for seedcal and 15
-for LIGGGHTS per 2.5 s of turning here): see below.
+gives a paired difference.
+
+Case b, the 200 mm drum of spheres with its end caps, one packing, each code its own fill (the
+settings above, ``--angle-cases b``; benchmarks/results/liggghts_drum_angle_b.txt; 23 min for
+seedcal and 14 for LIGGGHTS here): seedcal 22.19 +- 0.65, LIGGGHTS 21.81 +- 0.44 deg, **+0.39
+deg**, both SLIPPING. One packing, where case a's packings spread by about 1 deg, so this is one
+sample of a difference whose spread is about that. The caps raise the angle: 22 deg against the
+slice's 18-21.
 """
 from __future__ import annotations
 
