@@ -26,7 +26,11 @@ Angle (``--angle``, case (a) by default): both codes run ``--angle-s`` of turnin
 dumps a frame every ``angle.frame_every_s``; both series go through the same estimator
 (`dem_core.angle.dynamic_angle` via `dem_core.angle_series.analyse_frames` for LIGGGHTS'
 dumps; `simulate_drum` streams the same analysis: tests/test_simulate.py checks that it equals
-analyse_frames on its dumps), steady mean and regime printed side by side.
+analyse_frames on its dumps), steady mean and regime printed side by side. ``--angle-seeds``
+runs several packings (``run.seed``) and prints each code's mean over packings with its
+standard error; ``--angle-bed seedcal`` (spheres) starts LIGGGHTS from seedcal's own initial
+bed, so that each packing gives a paired difference (fills otherwise differ: seedcal inserts
+the whole count at once, LIGGGHTS in waves).
 
 Usage::
 
