@@ -181,6 +181,17 @@ this compares fills as well as physics. ``--angle-bed seedcal`` removes that: LI
 from seedcal's own initial bed (`dem_core.export.liggghts_deck`, bed="seedcal") and each packing
 gives a paired difference.
 
+The same four packings with ``--angle-bed seedcal`` (benchmarks/results/
+liggghts_drum_angle_a_paired.txt; seedcal's four runs repeat to the last digit): LIGGGHTS from
+seedcal's beds 19.71, 18.57, 18.47, 18.80 deg (mean 18.89, s.e. 0.28); per seed -1.47, +0.76,
++2.90, +0.55; **difference of the means +0.68 deg (s.e. 0.71)**, paired mean +0.68 (s.e. 0.89).
+Pairing did not narrow it: from the same initial bed the two codes' angles are no more alike
+than from different beds (seed 3: seedcal 21.37, LIGGGHTS 18.47), so the angle a slipping bed
+locks at is decided by the chaotic settling and spin-up, not by the initial positions, and
+packings (or far longer runs) are the only way to narrow it. At four packings the sphere goal
+(0.5 deg) is neither shown met nor missed: +0.68 +- 0.71 is consistent with zero and with 0.5;
+resolving 0.5 at two standard errors would take about 30 packings per code at this spread.
+
 Case b, the 200 mm drum of spheres with its end caps, one packing, each code its own fill (the
 settings above, ``--angle-cases b``; benchmarks/results/liggghts_drum_angle_b.txt; 23 min for
 seedcal and 14 for LIGGGHTS here): seedcal 22.19 +- 0.65, LIGGGHTS 21.81 +- 0.44 deg, **+0.39
