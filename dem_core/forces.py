@@ -126,7 +126,7 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     delta = reach - dist
     if far or delta <= 0.0 or dist < MIN_NORMAL_LENGTH:
         # not touching: the contact is over, its spring is forgotten (as in LIGGGHTS)
-        # (only the overlap column: the body loop reads the rest of a row where it is > 0)
+        # (only its overlap is stored: the caller writes nothing else for a pair not touching)
         for c in range(3):
             pair_hist[k, c] = 0.0
         pair_overlap[k] = 0.0
