@@ -277,7 +277,6 @@ def export_case(config=None, *, calibration: Mapping | None = None) -> DrumCase:
         the configuration's (`calibration_overrides`).
     """
     from dem_core import presets, simulate as S
-    from dem_core.filling import particle_templates
 
     cfg = S._config(config)
     applied = {}
@@ -293,11 +292,8 @@ def export_case(config=None, *, calibration: Mapping | None = None) -> DrumCase:
     table = S._interactions(cfg, drum)       # the simulation's table (validates the materials)
     walls = S._walls(drum)
     particle = cfg["particles.material"]
-    rng = np.random.default_rng(int(cfg["run.seed"]))  # the simulation's first draws: same templates
-    particles = particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
-                                   size=cfg["particles.size"], size_variants=cfg["particles.size_variants"],
-                                   sphere_diameter_m=cfg["particles.sphere_diameter_m"],
-                                   density=table.material(particle).density, rng=rng)
+    # the simulation's first draws from its seed: the same templates
+    particles = S._draw_templates(cfg, table, np.random.default_rng(int(cfg["run.seed"])))
     count = cfg["particles.count"]
     if count == "auto":
         count = filling.seed_count(drum, particles.mean_volume_m3)
@@ -545,6 +541,36 @@ def multisphere_template(fix_id, seed, path, template, density, inertia_tensor=N
             f"{_f(I[1, 2])} {_f(I[2, 2])} use_density")
 
 
+def _insertion_plan(case, rb, gap, wave_fraction, settle_s) -> dict:
+    """LIGGGHTS's insertion of `case`'s particles (bounding radius `rb`): waves into a box in the
+    upper drum, above the settled bed's surface, each wave falling out of the box before the next
+    (random sequential insertion of the whole count at once jams well below it, with bounding
+    spheres). Returns the box, the waves and their steps; InputError if the drum has no room."""
+    cfg, drum = case.config, case.drum
+    R, L = drum.radius, drum.length
+    rr = R - rb - gap
+    yb = case.filling.surface_offset(drum) + rb
+    yt = 0.6 * rr
+    if rr <= 0 or yt - yb < 2 * rb or L - 2 * gap <= 2 * rb:
+        raise InputError(f"drum: {1e3 * drum.diameter:g} x {1e3 * L:g} mm has no room to insert particles of "
+                         f"bounding radius {1e3 * rb:.3g} mm")
+    half_x = math.sqrt(rr * rr - max(yb * yb, yt * yt))
+    box_z = (0.0, L) if drum.periodic else (gap, L - gap)
+    box_volume = 2 * half_x * (yt - yb) * (box_z[1] - box_z[0] - 2 * rb)
+    per_wave = max(1, min(case.n_particles, int(wave_fraction * box_volume / case.particles.mean_volume_m3)))
+    g_ = float(np.linalg.norm(cfg["engine.gravity_m_s2"])) or 9.81
+    every = max(1, int(math.ceil(math.sqrt(2 * (yt - yb + 2 * rb) / g_) / case.dt_s)))
+    waves = int(math.ceil(case.n_particles / per_wave))
+    # a wave may place fewer than asked (no room found in ntry_mc tries: 472 of 583 seeds in one
+    # 2-rank run); fix insert then goes on inserting every `every` steps until the whole count is
+    # in (LIGGGHTS' FixInsert::pre_exchange), so the insertion run allows spare waves; it stops
+    # inserting once the count is reached and the rest of the run is settling
+    spare = max(2, int(math.ceil(0.5 * waves)))
+    return {"half_x": half_x, "y": (yb, yt), "z": box_z, "per_wave": per_wave, "every": every, "waves": waves,
+            "spare": spare, "insert_steps": (waves + spare) * every,
+            "settle_steps": int(math.ceil(settle_s / case.dt_s))}
+
+
 def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, timing_steps=0,
                   settle_s=0.3, wave_fraction=0.12, bed="insert") -> tuple:
     """(deck text, {auxiliary file name: text}, notes, phases) of the LIGGGHTS case of `case`.
@@ -602,31 +628,11 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         raise InputError(f"drum.length_m: the periodic slice of {1e3 * L:g} mm is not longer than the particles' "
                          f"bounding diameter plus a sphere ({1e3 * (2 * rb + 2 * r_min):.3g} mm): LIGGGHTS cannot "
                          f"insert them; set drum.length_m above that")
-    # insertion: waves into a box in the upper drum (above the settled bed's surface), each wave
-    # falling out of the box before the next (random sequential insertion of the whole count at
-    # once jams well below it, with bounding spheres)
-    rr = R - rb - gap
-    yb = case.filling.surface_offset(drum) + rb
-    yt = 0.6 * rr
-    if rr <= 0 or yt - yb < 2 * rb or L - 2 * gap <= 2 * rb:
-        raise InputError(f"drum: {1e3 * drum.diameter:g} x {1e3 * L:g} mm has no room to insert particles of "
-                         f"bounding radius {1e3 * rb:.3g} mm")
-    half_x = math.sqrt(rr * rr - max(yb * yb, yt * yt))
-    box_z = (0.0, L) if drum.periodic else (gap, L - gap)
-    box_volume = 2 * half_x * (yt - yb) * (box_z[1] - box_z[0] - 2 * rb)
-    per_wave = max(1, min(case.n_particles, int(wave_fraction * box_volume / case.particles.mean_volume_m3)))
-    g_ = float(np.linalg.norm(cfg["engine.gravity_m_s2"])) or 9.81
-    every = max(1, int(math.ceil(math.sqrt(2 * (yt - yb + 2 * rb) / g_) / case.dt_s)))
-    waves = int(math.ceil(case.n_particles / per_wave))
-    # a wave may place fewer than asked (no room found in ntry_mc tries: 472 of 583 seeds in one
-    # 2-rank run); fix insert then goes on inserting every `every` steps until the whole count is
-    # in (LIGGGHTS' FixInsert::pre_exchange), so the insertion run allows spare waves; it stops
-    # inserting once the count is reached and the rest of the run is settling
-    spare = max(2, int(math.ceil(0.5 * waves)))
-    ins_steps = (waves + spare) * every
-    settle_steps = int(math.ceil(settle_s / case.dt_s))
-    # seedcal's bed: settled for seedcal's fill, no insertion phase
-    fill_steps = st["fill"] if bed == "seedcal" else max(st["fill"], ins_steps + settle_steps)
+    if bed == "seedcal":   # seedcal's bed, settled for seedcal's fill: no insertion phase
+        plan, fill_steps = None, st["fill"]
+    else:
+        plan = _insertion_plan(case, rb, gap, wave_fraction, settle_s)
+        fill_steps = max(st["fill"], plan["insert_steps"] + plan["settle_steps"])
     omega = abs(drum.omega)
     axis = f"0. 0. {1 if drum.direction > 0 else -1}."
     flags, mat_cmds = material_commands(case.table, types)
@@ -701,10 +707,12 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
             pnames.append(f"pts{k} {_f(1.0 / len(tpls))}")
         # numberbased: seedcal draws each body's template uniformly by number (plain 'discrete' is by mass)
         w(f"fix pdd1 all particledistribution/discrete/numberbased {seeds[-2]} {len(tpls)} {' '.join(pnames)}")
-        w(f"region ins block {_f(-half_x)} {_f(half_x)} {_f(yb)} {_f(yt)} {_f(box_z[0])} {_f(box_z[1])} units box")
+        hx, (yb, yt), (z0, z1) = plan["half_x"], plan["y"], plan["z"]
+        every, per_wave = plan["every"], plan["per_wave"]
+        w(f"region ins block {_f(-hx)} {_f(hx)} {_f(yb)} {_f(yt)} {_f(z0)} {_f(z1)} units box")
         orient = " orientation random" if multi else ""
-        w(f"# {case.n_particles} particles in {waves} wave(s) of {per_wave}, one every {every} steps "
-          f"({spare} spare waves in case some fall short)")
+        w(f"# {case.n_particles} particles in {plan['waves']} wave(s) of {per_wave}, one every {every} steps "
+          f"({plan['spare']} spare waves in case some fall short)")
         w(f"fix ins all insert/rate/region seed {seeds[-1]} distributiontemplate pdd1 nparticles {case.n_particles} "
           f"particlerate {_f(per_wave / (every * case.dt_s))} insert_every {every} overlapcheck yes all_in yes "
           f"vel constant 0. 0. 0.{orient} region ins ntry_mc 100000")
@@ -718,6 +726,7 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         w("variable placed equal atoms")
         w(f'print "seedcal: inserted ${{placed}} of {case.n_particles} particles"')
     else:
+        ins_steps = plan["insert_steps"]
         w(f"# fill: insertion ({ins_steps} steps), then settling with the drum at rest (to step {fill_steps})")
         w(f"run {ins_steps}")
         w("variable placed equal f_ins[1]")   # the count fix insert placed (its global vector)
@@ -760,8 +769,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
              f"({100 * sag / r_min:.2g} % of the smallest sphere radius)",
              (f"LIGGGHTS starts from seedcal's own random insertion (bed.in) and settles it for {fill_steps} steps, "
               f"as seedcal does" if bed == "seedcal" else
-              f"LIGGGHTS fills for {fill_steps} steps ({_f(fill_steps * case.dt_s)} s: {waves} insertion wave(s), "
-              f"{spare} spare ones, and >= {settle_s:g} s of settling), seedcal for {st['fill']} (its random "
+              f"LIGGGHTS fills for {fill_steps} steps ({_f(fill_steps * case.dt_s)} s: {plan['waves']} insertion "
+              f"wave(s), {plan['spare']} spare ones, and >= {settle_s:g} s of settling), seedcal for {st['fill']} (its random "
               f"insertion places the whole count at once)") + "; both count the angle series' time from the start "
              "of turning"]
     phases = {"fill": fill_steps, "spin_up": st["spin_up"], "timing": int(timing_steps),

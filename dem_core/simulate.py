@@ -447,17 +447,24 @@ def _draw_snapshot(path, snap, title):
 
 
 # ---------------------------------------------------------------------------------------------
+def _draw_templates(cfg, table, rng):
+    """The particle templates (`dem_core.filling.particle_templates`), the first draws from `rng`
+    of a run: an export drawing them from the same seed gets the simulation's templates."""
+    from dem_core.filling import particle_templates
+    return particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
+                              size=cfg["particles.size"], size_variants=cfg["particles.size_variants"],
+                              sphere_diameter_m=cfg["particles.sphere_diameter_m"],
+                              density=table.material(cfg["particles.material"]).density, rng=rng)
+
+
 def _draw_particles(cfg, drum, filling, table, rng, count=None):
     """The particles `simulate_drum` inserts, drawn from `rng` in its order (the templates, then
     each body's template): (particles with their count, min_count), min_count None unless
     ``particles.count = auto``, which overfills by `filling.FILL_OVERFILL` to trim the settled
     bed to the fill ratio later (`dem_core.filling`, 4b) and accepts a jam at min_count.
     `count` (an int) overrides ``particles.count``."""
-    from dem_core.filling import FILL_OVERFILL, particle_templates
-    rho = table.material(cfg["particles.material"]).density
-    particles = particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
-                                   size=cfg["particles.size"], size_variants=cfg["particles.size_variants"],
-                                   sphere_diameter_m=cfg["particles.sphere_diameter_m"], density=rho, rng=rng)
+    from dem_core.filling import FILL_OVERFILL
+    particles = _draw_templates(cfg, table, rng)
     count = cfg["particles.count"] if count is None else int(count)
     trim = count == "auto"
     if trim:
