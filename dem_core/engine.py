@@ -53,6 +53,7 @@ steps (and never inside a chunk); an observer that returns True stops the run af
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import asdict, dataclass
 
@@ -78,6 +79,8 @@ from seedcal.errors import InputError
 __all__ = ["EngineConfig", "Engine", "SimulationError", "TANGENTIAL_LIMITS"]
 
 TANGENTIAL_LIMITS = {"truncate_spring": LIMIT_TRUNCATE_SPRING, "total_force": LIMIT_TOTAL_FORCE}
+
+_NO_SLOTS = np.empty((0, SLOT_COLUMNS))   # the slot buffer of a one-thread run: none
 
 
 class SimulationError(InputError):
@@ -321,7 +324,8 @@ class Engine:
         self._limit_mode = TANGENTIAL_LIMITS[self.config.tangential_limit]
         self._rolling = ROLLING_MODELS[self.config.rolling_model]
         self._rebuild()
-        self._compute_forces()
+        with self._threads():
+            self._compute_forces()
         self._check(initial=True)
 
     # ---- set-up helpers
@@ -367,9 +371,20 @@ class Engine:
         self.neighbour_list = nl
         self.pairs = nl.pairs
         self.pair_overlap = np.zeros(nl.n_pairs)
-        self.slot_out = np.zeros((2 * nl.n_pairs, SLOT_COLUMNS))
+        self.slot_out = _NO_SLOTS   # allocated by _direct() when more than one thread runs
         self.ref_pos = nl.ref_pos
         self.rebuilds += 1
+
+    def _direct(self) -> bool:
+        """Whether the force kernel takes its one-thread path (its `direct` flag); on more
+        threads the per-body slot buffer is made to fit the pairs first. Only that path uses
+        it and writes every slot before reading it, so it is neither zeroed nor kept on one
+        thread (two 64-byte slots per pair: ~110 MB for `reference`'s 0.9 M pairs)."""
+        if numba.get_num_threads() == 1:
+            return True
+        if self.slot_out.shape[0] != 2 * self.pairs.shape[0]:
+            self.slot_out = np.empty((2 * self.pairs.shape[0], SLOT_COLUMNS))
+        return False
 
     def _args(self):
         st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
@@ -386,7 +401,7 @@ class Engine:
         """Forces at the current positions; then a kick by kick_h when it is > 0."""
         st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
         g = self.gravity
-        _forces(self.dt_s, kick_h, numba.get_num_threads() == 1, g[0], g[1], g[2], self._kperiod,
+        _forces(self.dt_s, kick_h, self._direct(), g[0], g[1], g[2], self._kperiod,
                 st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
                 st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap, self.slot_out,
@@ -441,13 +456,20 @@ class Engine:
             if not (isinstance(every, (int, np.integer)) and every >= 1) or not callable(fn):
                 raise InputError("observers: expected (every >= 1, callable) pairs")
             obs.append((int(every), fn))
+        with self._threads():
+            return self._run(steps, obs)
+
+    @contextlib.contextmanager
+    def _threads(self):
+        """Numba's thread count set to this engine's (``config.threads``; None: one below
+        `PARALLEL_MIN_SPHERES` spheres, else all) while the kernels run, then put back."""
         threads = self.config.threads
         if threads is None:
             threads = 1 if self.state.n_spheres < PARALLEL_MIN_SPHERES else numba.config.NUMBA_NUM_THREADS
         previous = numba.get_num_threads()
         numba.set_num_threads(int(threads))
         try:
-            return self._run(steps, obs)
+            yield
         finally:
             numba.set_num_threads(previous)
 
@@ -462,7 +484,8 @@ class Engine:
             for every, _ in obs:
                 limit = min(limit, every - self.step % every)
             g = self.gravity
-            n, midway = _advance(limit, self.dt_s, numba.get_num_threads() == 1, g[0], g[1],
+            direct = self._direct()   # before _args: it may size the slot buffer
+            n, midway = _advance(limit, self.dt_s, direct, g[0], g[1],
                                  g[2], half_skin, self._moving_walls, self._kperiod,
                                  self.period_origin, *self._args())
             if midway:
