@@ -205,6 +205,7 @@ import argparse
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -475,7 +476,69 @@ def packing_summary(name, per_seed, paired=False):
     return "\n".join(lines)
 
 
-def main(argv=None):
+# the settings that make two angle runs the same comparison (all but which seeds and codes ran)
+SAME_COMPARISON = ("angle_s", "fill_s", "spin_up_s", "settle_s", "wave_fraction", "ranks", "angle_bed")
+_PACKING_LINE = re.compile(r"^(\S+)\s+(seedcal|liggghts)\s+seed (\d+)\s+steady mean\s+(-?[\d.]+) deg")
+
+
+def read_packings(path):
+    """(settings, {case: {seed: {code: {"angle_mean_deg": x}}}}) of a saved output of this
+    benchmark's ``--angle`` runs: the settings parsed from its "command:" line (`SAME_COMPARISON`),
+    the steady means from its per-seed lines (printed to 0.01 deg)."""
+    text = Path(path).read_text()
+    cmd = next((ln for ln in text.splitlines() if ln.startswith("command:")), None)
+    if cmd is None:
+        raise SystemExit(f"{path}: no 'command:' line (not an output of this benchmark)")
+    words = shlex.split(cmd[len("command:"):])
+    at = next((i for i, w in enumerate(words) if w.endswith("bench_liggghts_drum.py")), None)
+    if at is None:
+        raise SystemExit(f"{path}: its command is not bench_liggghts_drum.py")
+    opts = vars(_parser().parse_args(words[at + 1:]))
+    settings = {k: opts[k] if k != "ranks" else max(opts[k]) for k in SAME_COMPARISON}
+    found = {}
+    for ln in text.splitlines():
+        m = _PACKING_LINE.match(ln)
+        if m:
+            case, code, seed, mean = m.group(1), m.group(2), int(m.group(3)), float(m.group(4))
+            found.setdefault(case, {}).setdefault(seed, {})[code] = {"angle_mean_deg": mean}
+    if not found:
+        raise SystemExit(f"{path}: no per-seed angle lines")
+    return settings, found
+
+
+def combine(paths):
+    """The packing summary (`packing_summary`) over the seeds of several saved outputs of the
+    same comparison: refuses outputs run with other settings and a seed given twice with other
+    angles; seeds where one code is missing are left out (and said)."""
+    settings, merged, lines = None, {}, []
+    for path in paths:
+        s, found = read_packings(path)
+        if settings is None:
+            settings = s
+        elif s != settings:
+            diff = {k: (settings[k], s[k]) for k in s if s[k] != settings[k]}
+            raise SystemExit(f"{path}: not the same comparison as {paths[0]}: {diff}")
+        for case, seeds in found.items():
+            for seed, codes in seeds.items():
+                have = merged.setdefault(case, {}).setdefault(seed, {})
+                for code, v in codes.items():
+                    if code in have and have[code] != v:
+                        raise SystemExit(f"{path}: case {case} seed {seed} {code}: {v['angle_mean_deg']} here, "
+                                         f"{have[code]['angle_mean_deg']} in an earlier file")
+                    have[code] = v
+    lines.append("combined (from the printed 0.01 deg steady means): " + " ".join(str(p) for p in paths))
+    lines.append("settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()))
+    for case, seeds in merged.items():
+        whole = sorted(k for k, v in seeds.items() if len(v) == 2)
+        part = sorted(set(seeds) - set(whole))
+        lines.append(f"{case:4s} packing seeds {' '.join(map(str, whole))}"
+                     + (f" (left out, one code only: {' '.join(map(str, part))})" if part else ""))
+        if len(whole) > 1:
+            lines.append(packing_summary(case, [seeds[k] for k in whole], paired=settings["angle_bed"] == "seedcal"))
+    return "\n".join(lines)
+
+
+def _parser():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--steps", type=int, default=1000, help="timed steps after the fill and spin-up")
@@ -499,8 +562,18 @@ def main(argv=None):
                          "packing gives a paired difference")
     ap.add_argument("--angle-codes", nargs="+", default=["seedcal", "liggghts"], choices=["seedcal", "liggghts"],
                     help="run the angle of these codes only (e.g. the two in parallel processes)")
+    ap.add_argument("--combine", nargs="+", metavar="OUTPUT",
+                    help="print the packing summary over the seeds of saved outputs of the same --angle "
+                         "comparison (nothing is run)")
     ap.add_argument("--_seedcal", help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    if args.combine:
+        print(combine(args.combine))
+        return 0
     if args._seedcal:
         spec = json.loads(args._seedcal)
         print(json.dumps(seedcal_timing(spec["sets"], spec["steps"], spec["threads"])))

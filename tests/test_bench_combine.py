@@ -1,0 +1,43 @@
+"""benchmarks/bench_liggghts_drum.py --combine: the packing summary over saved outputs,
+checked against the summary the benchmark printed itself when it ran those packings."""
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks" / "bench_liggghts_drum.py"
+PAIRED = ROOT / "benchmarks" / "results" / "liggghts_drum_angle_a_paired.txt"
+OWN_FILLS = ROOT / "benchmarks" / "results" / "liggghts_drum_angle_a_packings.txt"
+
+
+def _combine(*paths):
+    return subprocess.run([sys.executable, str(BENCH), "--combine", *map(str, paths)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def _means(text):
+    return {m.group(1): (float(m.group(2)), float(m.group(3)))
+            for m in re.finditer(r"(seedcal|liggghts)\s+over \d+ packings:\s+([\d.]+) deg \(s.e. ([\d.]+)", text)}
+
+
+def test_combine_reproduces_the_summary_the_run_printed():
+    printed = _means(PAIRED.read_text())
+    out = _combine(PAIRED)
+    assert out.returncode == 0, out.stderr
+    assert "packing seeds 1 2 3 4" in out.stdout
+    got = _means(out.stdout)
+    assert set(got) == {"seedcal", "liggghts"}
+    for code, (mean, se) in printed.items():   # from 0.01 deg values: within their rounding
+        assert got[code][0] == pytest.approx(mean, abs=0.01)
+        assert got[code][1] == pytest.approx(se, abs=0.01)
+    assert "paired (same bed per seed)" in out.stdout
+
+
+def test_combine_counts_a_seed_once_and_refuses_other_settings():
+    twice = _combine(PAIRED, PAIRED)
+    assert twice.returncode == 0 and "over 4 packings" in twice.stdout
+    mixed = _combine(PAIRED, OWN_FILLS)   # LIGGGHTS from seedcal's beds against its own fills
+    assert mixed.returncode != 0 and "angle_bed" in mixed.stderr
