@@ -198,6 +198,21 @@ seedcal and 14 for LIGGGHTS here): seedcal 22.19 +- 0.65, LIGGGHTS 21.81 +- 0.44
 deg**, both SLIPPING. One packing, where case a's packings spread by about 1 deg, so this is one
 sample of a difference whose spread is about that. The caps raise the angle: 22 deg against the
 slice's 18-21.
+Case a over twelve packings: eight more, seeds 5-12, LIGGGHTS from seedcal's beds (the settings
+above, ``--angle-seeds 5 6 7 8 9 10 11 12 --angle-bed seedcal``; benchmarks/results/
+liggghts_drum_angle_a_paired_5_12.txt), combined with seeds 1-4 by ``--combine
+benchmarks/results/liggghts_drum_angle_a_paired.txt benchmarks/results/
+liggghts_drum_angle_a_paired_5_12.txt`` (liggghts_drum_angle_a_paired_12.txt): seedcal 19.58
+(s.e. 0.22, s.d. 0.77), LIGGGHTS 18.77 (s.e. 0.30, s.d. 1.03), **difference +0.80 deg (s.e.
+0.37)**, paired +0.80 (s.e. 0.36); every bed SLIPPING. Seeds 5-12 alone: +2.42, +0.24, +0.04,
++0.43, -0.63, +1.06, +2.02, +1.27. So seedcal's slipping slice locks about 0.8 deg above
+LIGGGHTS's, about two standard errors from zero; the 0.5 deg goal is not shown met (0.80 lies
+0.8 s.e. above it, so it is not shown missed either). Pairing still does not help (paired and
+unpaired s.e. equal). seedcal's spread over twelve packings (s.d. 0.77) is below LIGGGHTS's
+(1.03): the four-packing impression that seedcal's beds lock more variably was seed 3's. Where
+the 0.8 deg comes from is not measured; both angles are wall-friction angles, so the wall
+contact (seedcal's analytic cylinder against LIGGGHTS's 104-gon mesh, facets 4.5 mm wide, a
+gap of at most 34 um) is the first suspect.
 """
 from __future__ import annotations
 
