@@ -213,6 +213,24 @@ unpaired s.e. equal). seedcal's spread over twelve packings (s.d. 0.77) is below
 the 0.8 deg comes from is not measured; both angles are wall-friction angles, so the wall
 contact (seedcal's analytic cylinder against LIGGGHTS's 104-gon mesh, facets 4.5 mm wide, a
 gap of at most 34 um) is the first suspect.
+Speed after the per-body slots in the 2-thread force path (same bits), cases d and a, the
+machine otherwise idle (load 1.0-2.0), the speed command above with ``--cases d a``
+(benchmarks/results/liggghts_drum_speed_2core_slots.txt), sphere-steps per second:
+====  =============  =============  =====  =============  =============  =====
+case  LIGGGHTS 1     seedcal 1      ratio  LIGGGHTS 2     seedcal 2      ratio
+====  =============  =============  =====  =============  =============  =====
+a     3.13e6         3.08e6         0.98   6.70e6         3.37e6         0.50
+d     4.80e6         1.61e7         3.36   8.18e6         1.53e7         1.87
+====  =============  =============  =====  =============  =============  =====
+On one core the 3x goal holds for d again (3.36; CPU time 3.40). On two cores seedcal ran no
+faster than on one in this run (d 1.53e7 against 1.61e7, a 3.37e6 against 3.08e6, with CPU at
+1.85-1.90 x wall: both threads busy), where the run before gave d 2.45e7 on two threads. The
+same process repeated on this VM right after (1000 steps of case a at 1 and 2 threads, the code
+before and after the slots, alternating, two processes each) gave 2-thread rates of 3.62e6,
+4.10e6 (before) and 3.72e6, 4.47e6 (after) and 2-thread force calls of 461-684 us (before) and
+464-577 (after): no regression, but the 2-thread rate moves by 25 % between processes here, so
+one process per code is not enough to resolve a 10 % gain. The 3x goal on two cores is met on
+no case (d: 1.87 in this run, 2.84 in the last).
 """
 from __future__ import annotations
 

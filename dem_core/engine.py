@@ -401,7 +401,8 @@ class Engine:
         """Forces at the current positions; then a kick by kick_h when it is > 0."""
         st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
         g = self.gravity
-        _forces(self.dt_s, kick_h, self._direct(), g[0], g[1], g[2], self._kperiod,
+        direct = self._direct()   # before self.slot_out is read: it may size the slot buffer
+        _forces(self.dt_s, kick_h, direct, g[0], g[1], g[2], self._kperiod,
                 st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
                 st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap, self.slot_out,
