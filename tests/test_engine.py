@@ -324,6 +324,8 @@ def test_results_identical_for_thread_counts_and_neighbour_skins():
         # few steps: on a loaded machine every 2-thread parallel region waits for a core
         eng.run(1000, observers=[(20, lambda e: seen.append(int(e.contacts.sum())))])
         finals.append((st.body_pos.copy(), st.body_angvel.copy(), eng.rebuilds, sum(seen)))
+        # the per-body slot buffer exists only where the multi-thread path runs, fitted to the pairs
+        assert eng.slot_out.shape[0] == (0 if threads == 1 else 2 * eng.pairs.shape[0])
     assert finals[0][3] > 200                 # many contacts happened, not a free fall
     assert finals[2][2] > finals[0][2] + 5    # the small skin rebuilt the list many more times
     for other in finals[1:]:
