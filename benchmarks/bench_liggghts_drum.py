@@ -288,7 +288,7 @@ def _mpi(ranks):
 
 
 def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, settle_s=0.3, wave_fraction=0.12,
-                 bed="insert"):
+                 bed="insert", segments=None):
     """Run the exported deck; returns {loop_s of the timed run, atoms, wall_s, folder}."""
     from dem_core.export import export_case, write_liggghts
     case = export_case(cfg)
@@ -297,7 +297,7 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     if ranks > 1:  # split along x for a slice, along the axis for a long drum
         procs = f"{ranks} 1 1" if case.drum.periodic or case.drum.length < 0.1 else f"1 1 {ranks}"
     exp = write_liggghts(case, work, processors=procs, dump=dump, timing_steps=0 if dump else steps,
-                         settle_s=settle_s, wave_fraction=wave_fraction, bed=bed)
+                         settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments)
     t0 = time.perf_counter()
     # one rank: the CPU time of the timed run too (utime + stime of the process, read from /proc when
     # LIGGGHTS announces that run and when it reports its loop time): robust to a loaded machine
@@ -448,7 +448,8 @@ def run_seedcal(cfg, steps, layer, threads=(1, 2), timeout=3600):
 
 
 # ---------------------------------------------------------------------------------------------
-def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedcal", "liggghts"), bed="insert"):
+def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedcal", "liggghts"), bed="insert",
+           segments=None):
     """Steady angles of both codes (or of `codes`) for `angle_s` of turning, on the same estimator
     (bed "seedcal": LIGGGHTS starts from seedcal's own initial bed, `dem_core.export.liggghts_deck`)."""
     from dataclasses import replace as dc_replace
@@ -468,7 +469,8 @@ def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedca
                           "frames": len(s.angle_series)}
     if "liggghts" not in codes:
         return out
-    lig = run_liggghts(c, ranks, 0, dump=True, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed)
+    lig = run_liggghts(c, ranks, 0, dump=True, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed,
+                       segments=segments)
     case = lig["case"]
     frames = read_liggghts(os.path.join(lig["folder"], "dump.drum"), dt=case.dt_s)
     t_turn = lig["phases"]["turning_starts_at"] * case.dt_s   # seedcal's clock: from the start of turning
@@ -509,8 +511,12 @@ def packing_summary(name, per_seed, paired=False):
     return "\n".join(lines)
 
 
-# the settings that make two angle runs the same comparison (all but which seeds and codes ran)
-SAME_COMPARISON = ("angle_s", "fill_s", "spin_up_s", "settle_s", "wave_fraction", "ranks", "angle_bed")
+# the settings that make two angle runs the same comparison (all but which seeds and codes ran):
+# those of both codes, and those of LIGGGHTS alone (its fill, ranks and wall mesh), which must
+# agree only between the files whose LIGGGHTS rows are combined
+BOTH_CODES = ("angle_s", "fill_s", "spin_up_s", "angle_bed")
+LIGGGHTS_ONLY = ("settle_s", "wave_fraction", "ranks", "segments")
+SAME_COMPARISON = BOTH_CODES + LIGGGHTS_ONLY
 _PACKING_LINE = re.compile(r"^(\S+)\s+(seedcal|liggghts)\s+seed (\d+)\s+steady mean\s+(-?[\d.]+) deg")
 
 
@@ -541,16 +547,27 @@ def read_packings(path):
 
 def combine(paths):
     """The packing summary (`packing_summary`) over the seeds of several saved outputs of the
-    same comparison: refuses outputs run with other settings and a seed given twice with other
-    angles; seeds where one code is missing are left out (and said)."""
-    settings, merged, lines = None, {}, []
-    for path in paths:
+    same comparison: refuses outputs run with other settings (LIGGGHTS's own settings are compared
+    only between files whose LIGGGHTS rows are used) and a seed given twice with other angles;
+    ``PATH::seedcal`` (or ``::liggghts``) uses one code's rows of that file alone; seeds where one
+    code is missing are left out (and said)."""
+    settings, first, merged, lines = {}, {}, {}, []
+    for spec in paths:
+        path, _, only = str(spec).partition("::")
         s, found = read_packings(path)
-        if settings is None:
-            settings = s
-        elif s != settings:
-            diff = {k: (settings[k], s[k]) for k in s if s[k] != settings[k]}
-            raise SystemExit(f"{path}: not the same comparison as {paths[0]}: {diff}")
+        if only:   # PATH::seedcal takes that file's seedcal rows alone
+            keep = set(only.split(","))
+            if not keep <= {"seedcal", "liggghts"}:
+                raise SystemExit(f"{spec}: after '::' name seedcal, liggghts or both (comma-separated)")
+            found = {case: {seed: {c: v for c, v in codes.items() if c in keep} for seed, codes in seeds.items()}
+                     for case, seeds in found.items()}
+        ran_liggghts = any("liggghts" in codes for seeds in found.values() for codes in seeds.values())
+        for k in BOTH_CODES + (LIGGGHTS_ONLY if ran_liggghts else ()):
+            if k not in settings:
+                settings[k], first[k] = s[k], path
+            elif s[k] != settings[k]:
+                raise SystemExit(f"{path}: not the same comparison as {first[k]}: {k} {s[k]!r} against "
+                                 f"{settings[k]!r}")
         for case, seeds in found.items():
             for seed, codes in seeds.items():
                 have = merged.setdefault(case, {}).setdefault(seed, {})
@@ -560,7 +577,7 @@ def combine(paths):
                                          f"{have[code]['angle_mean_deg']} in an earlier file")
                     have[code] = v
     lines.append("combined (from the printed 0.01 deg steady means): " + " ".join(str(p) for p in paths))
-    lines.append("settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()))
+    lines.append("settings: " + ", ".join(f"{k}={settings.get(k)}" for k in SAME_COMPARISON))
     for case, seeds in merged.items():
         whole = sorted(k for k, v in seeds.items() if len(v) == 2)
         part = sorted(set(seeds) - set(whole))
@@ -595,7 +612,9 @@ def _parser():
                          "packing gives a paired difference")
     ap.add_argument("--angle-codes", nargs="+", default=["seedcal", "liggghts"], choices=["seedcal", "liggghts"],
                     help="run the angle of these codes only (e.g. the two in parallel processes)")
-    ap.add_argument("--combine", nargs="+", metavar="OUTPUT",
+    ap.add_argument("--segments", type=int, default=None,
+                    help="facets of LIGGGHTS's cylinder mesh (default: dem_core.export's rule)")
+    ap.add_argument("--combine", nargs="+", metavar="OUTPUT[::CODE]",
                     help="print the packing summary over the seeds of saved outputs of the same --angle "
                          "comparison (nothing is run)")
     ap.add_argument("--_seedcal", help=argparse.SUPPRESS)
@@ -623,7 +642,8 @@ def main(argv=None):
         cfg = case_config(name, args.fill_s, args.spin_up_s)
         lig = {}
         for r in args.ranks:
-            res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction)
+            res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction,
+                               segments=args.segments)
             lig[r] = res
             cpu = (f"; per CPU second {res['sphere_steps_per_cpu_s']:.4g}" if "sphere_steps_per_cpu_s" in res else "")
             print(f"{name:4s} {'LIGGGHTS':8s} {r:5d} {'mpi':9s} {res['atoms']:7d} {1e6 * res['case'].dt_s:8.3f} "
@@ -659,7 +679,7 @@ def main(argv=None):
             for seed in args.angle_seeds:
                 cfg = case_config(name, args.fill_s, args.spin_up_s, extra=[f"run.seed={seed}"])
                 a = angles(cfg, args.angle_s, max(args.ranks), args.settle_s, args.wave_fraction, args.angle_codes,
-                           bed=args.angle_bed)
+                           bed=args.angle_bed, segments=args.segments)
                 per_seed.append(a)
                 for code, d in a.items():
                     sem = "n/a" if d["sem"] is None else f"{d['sem']:.2f}"
