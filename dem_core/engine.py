@@ -18,11 +18,14 @@ One step of length dt (velocity Verlet + NO_SQUISH, `dem_core.rigid_body`):
 3. forces and torques at the new positions (`dem_core.forces`: pairs, walls, gravity);
 4. kick(dt/2).
 
-Each step is two parallel loops over bodies and one over pairs: `_kick_drift_place` (1-2,
-the sphere positions, the periodic wrap and the skin check), the pair loop of `_forces`, and
-its body loop, which ends with the kick of 4. (Measured before this fusion, the four separate
-integration regions cost more with 2 threads than with 1: every region is a thread wake-up
-and a barrier.) The steps run inside one jitted chunk function (`_advance`) that returns early when some sphere
+Each step is one parallel loop over pairs and one over bodies: the pair loop of `_forces`,
+and its body loop, which ends with the kick of 4 and then starts the next step there, body by
+body (1-2, the sphere positions, the periodic wrap and the skin check:
+`dem_core.rigid_body._move_body`); only the first step of a chunk runs 1-2 in a loop of its own
+(`_kick_drift_place`). The walls move between the two loops: no body's kinematics depends on
+them. (Every parallel region is a thread wake-up and a barrier: measured before the first
+fusion, the four separate integration regions cost more with 2 threads than with 1.) The
+steps run inside one jitted chunk function (`_advance`) that returns early when some sphere
 has moved more than half the neighbour skin since the last neighbour-list build; the Python
 loop then rebuilds the list, carries the tangential histories over by merging the sorted pair
 keys, and continues. Every `EngineConfig.check_every` steps (and at the end of every `run`) the
@@ -70,8 +73,7 @@ from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
 from dem_core.forces import SLOT_COLUMNS, _forces
-from dem_core.rigid_body import (_drift_body, _kick_body, _place_spheres, _wrap_body,
-                                 _wrap_bodies)
+from dem_core.rigid_body import _move_body, _wrap_bodies
 from dem_core.state import State
 from dem_core.timestep import check_time_step, recommend_time_step
 from seedcal.errors import InputError
@@ -190,29 +192,17 @@ class EngineConfig:
 def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat, body_angvel,
                       body_mass, body_inertia, body_force, body_torque, body_first,
                       sphere_local, sphere_pos, ref_pos):
-    """Steps 1-2 of a step for every body in one parallel loop: kick(h), drift(dt), sphere
-    positions, the periodic wrap (period None: none); returns how many spheres moved more than
-    half_skin from their place at the last neighbour-list build (> 0: rebuild).
-
-    The same per-body arithmetic as `_kick`, `_drift`, `_sphere_positions`, `_wrap_bodies`
-    and `neighbours._needs_rebuild` run one after the other (same bits); one parallel region
-    instead of three, and the wrap and the skin check no longer serial.
-    """
+    """Steps 1-2 of a step for every body in one parallel loop (`rigid_body._move_body`): kick(h),
+    drift(dt), sphere positions, the periodic wrap (period None: none); returns how many
+    spheres moved more than half_skin from their place at the last neighbour-list build (> 0:
+    rebuild). The first step of each `_advance` call; later steps do this in the force kernel's
+    body loop."""
     lim = half_skin * half_skin
     far = 0
     for b in prange(body_pos.shape[0]):
-        _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
-                   body_torque)
-        _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
-        _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos)
-        if period is not None:
-            _wrap_body(b, period, z0, body_pos, body_first, sphere_pos)
-        for s in range(body_first[b], body_first[b + 1]):
-            dx = sphere_pos[s, 0] - ref_pos[s, 0]
-            dy = sphere_pos[s, 1] - ref_pos[s, 1]
-            dz = neighbours._min_image(sphere_pos[s, 2] - ref_pos[s, 2], period)
-            if dx * dx + dy * dy + dz * dz > lim:
-                far += 1
+        far += _move_body(b, h, dt, period, z0, lim, body_pos, body_vel, body_quat, body_angvel,
+                          body_mass, body_inertia, body_force, body_torque, body_first,
+                          sphere_local, sphere_pos, ref_pos)
     return far
 
 
@@ -234,23 +224,38 @@ def _advance(n_steps, dt, direct, gx, gy, gz, half_skin, moving_walls, period, z
     and, unless midway, on exit.
     """
     h = 0.5 * dt
+    if n_steps == 0:
+        return 0, False
+    # the walls do not touch the bodies' kinematics: moved first, same result as after
+    if moving_walls:
+        W._advance_walls(wall_point, wall_normal, wall_velocity, wall_omega, wall_origin, dt)
+    far = _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat,
+                            body_angvel, body_mass, body_inertia, body_force, body_torque,
+                            body_first, sphere_local, sphere_pos, ref_pos)
+    if far > 0:
+        return 0, True
+    lim = half_skin * half_skin
     for step in range(n_steps):
-        # the walls do not touch the bodies' kinematics: moved first, same result as after
+        # forces at the new positions, then the second kick in the same body loop and, unless
+        # this is the last step, the next step's first kick and drift there too (same bits as
+        # a separate loop: each body's arithmetic is unchanged, and the walls, moved after,
+        # touch no body's kinematics)
+        last = step == n_steps - 1
+        move_dt = 0.0 if last else dt
+        far = _forces(dt, h, direct, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
+                      body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
+                      pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
+                      wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
+                      wall_origin, wall_material, wall_hist,
+                      e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
+                      body_force, body_torque, body_contacts, body_overlap,
+                      move_dt, z0, lim, sphere_local, ref_pos)
+        if last:
+            break
         if moving_walls:
             W._advance_walls(wall_point, wall_normal, wall_velocity, wall_omega, wall_origin, dt)
-        far = _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat,
-                                body_angvel, body_mass, body_inertia, body_force, body_torque,
-                                body_first, sphere_local, sphere_pos, ref_pos)
         if far > 0:
-            return step, True
-        # forces at the new positions, then the second kick in the same body loop
-        _forces(dt, h, direct, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
-                body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
-                pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
-                wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-                wall_origin, wall_material, wall_hist,
-                e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
-                body_force, body_torque, body_contacts, body_overlap)
+            return step + 1, True
     return n_steps, False
 
 
@@ -410,7 +415,7 @@ class Engine:
                 w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta,
                 it.static_friction, it.rolling_friction, bool(self.config.clip_attractive),
                 self._limit_mode, self._rolling, self.force, self.torque, self.contacts,
-                self.overlap)
+                self.overlap, 0.0, 0.0, 0.0, st.sphere_local, self.ref_pos)
 
     # ---- checks
     def _check(self, initial=False):

@@ -27,7 +27,11 @@ One call of `_forces` does, in this order:
    ``(ns, nw, 3)``, see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's
    velocity at the contact point subtracted), then gravity ``m g``; with ``kick_h > 0`` the
    body's velocities then take the step's second kick by kick_h (`dem_core.rigid_body`), in
-   the same loop, which saves the engine a parallel region per step (0: no kick).
+   the same loop, which saves the engine a parallel region per step (0: no kick); with
+   ``move_dt > 0`` too, the body then starts the next step there: its first kick, drift,
+   sphere placement and skin check (`dem_core.rigid_body._move_body`), one more region saved.
+   A body's motion touches only that body's rows, and every pair was summed in step 1, so
+   moving body b while other bodies are still summing changes none of their inputs.
 
 On one thread (argument ``direct``, which the caller sets when it runs on one thread, as the
 engine does for systems of fewer than `dem_core.config.PARALLEL_MIN_SPHERES` spheres; an
@@ -57,7 +61,7 @@ from dem_core.config import JIT, MIN_NORMAL_LENGTH, PARALLEL_JIT
 from dem_core.contact.hertz_mindlin import hertz_mindlin
 from dem_core.contact.rolling import (ROLLING_CDT, ROLLING_EDEM_RVD, cdt_torque,
                                       edem_rvd_torque, edem_standard_torque)
-from dem_core.rigid_body import _kick_body
+from dem_core.rigid_body import _kick_body, _move_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
 
@@ -188,7 +192,12 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
             wall_origin, wall_material, wall_hist,
             e_eff, g_eff, beta, mu_s, mu_r,
             clip_attractive, limit_mode, rolling_model,
-            body_force, body_torque, body_contacts, body_overlap):
+            body_force, body_torque, body_contacts, body_overlap,
+            move_dt, z0, lim, sphere_local, ref_pos):
+    """Steps 1-2 of the module docstring; with ``kick_h > 0`` and ``move_dt > 0`` each body then
+    also starts the next step in the same loop (`rigid_body._move_body`: kick by kick_h, drift
+    by move_dt, its spheres placed and wrapped into the period about z0), and the call returns
+    how many spheres lie farther than sqrt(lim) from ``ref_pos`` (> 0: rebuild); else 0."""
     m = pairs.shape[0]
     nb = body_pos.shape[0]
     # ---- 1. sphere-sphere pairs, one per iteration. On one thread each touching pair adds its
@@ -263,6 +272,7 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
     # ---- 2. bodies: sum their slots in order (done above on one thread), then own wall
     # contacts, then gravity
     nw = wall_kind.shape[0]
+    far = 0
     for b in prange(nb):
         fbx = body_force[b, 0] if direct else 0.0
         fby = body_force[b, 1] if direct else 0.0
@@ -346,6 +356,11 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
         if kick_h > 0.0:  # the step's second kick, in the same loop (one parallel region less)
             _kick_body(b, kick_h, body_vel, body_angvel, body_quat, body_mass, body_inertia,
                        body_force, body_torque)
+            if move_dt > 0.0:  # and the next step's first kick and drift (one region less again)
+                far += _move_body(b, kick_h, move_dt, period, z0, lim, body_pos, body_vel, body_quat,
+                                  body_angvel, body_mass, body_inertia, body_force, body_torque,
+                                  body_first, sphere_local, sphere_pos, ref_pos)
+    return far
 
 
 def compute_forces(state, pairs, pair_history, walls, wall_history, interactions, dt: float,
@@ -409,5 +424,5 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
             interactions.E_eff, interactions.G_eff, interactions.beta,
             interactions.static_friction, interactions.rolling_friction,
             bool(clip_attractive), int(limit_mode), int(rolling_model),
-            force, torque, contacts, overlap)
+            force, torque, contacts, overlap, 0.0, 0.0, 0.0, state.sphere_local, state.sphere_pos)
     return force, torque, contacts, pair_overlap

@@ -63,6 +63,27 @@ def test_cell_list_matches_naive_search(case):
         np.testing.assert_array_equal(np.diff(nl.sphere_first), counts)
 
 
+@pytest.mark.parametrize("period", [0.0, 0.03])
+def test_a_sphere_with_more_partners_than_its_scratch_row(period):
+    """The sphere-level search keeps SPHERE_SCRATCH partners per sphere in its one scan; a big
+    sphere (index 0, so every neighbour is a partner j > i) touching many small ones is scanned
+    again when the list is filled: same list as the naive search."""
+    rng = np.random.default_rng(11)
+    n_small = 300
+    d = rng.normal(size=(n_small, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    centre = np.array([0.02, 0.02, 0.012])
+    pos = np.vstack([centre, centre + d * rng.uniform(5.2e-3, 6.5e-3, (n_small, 1))])
+    radius = np.concatenate([[5e-3], np.full(n_small, 5e-4)])
+    tpls = [RigidTemplate.sphere(r, 489.0) for r in radius]
+    state = build_state(tpls, pos, body_template=np.arange(n_small + 1))
+    nl = nbm.build_neighbour_list(state, 2e-4, method="spheres", period=period)
+    ref = naive_pairs(state.sphere_pos, state.sphere_radius, state.sphere_body, 2e-4, period=period)
+    assert np.diff(nl.sphere_first).max() > nbm.SPHERE_SCRATCH   # the overflow path ran
+    np.testing.assert_array_equal(nl.pairs, ref)
+    np.testing.assert_array_equal(nl.pairs, nbm.build_neighbour_list(state, 2e-4, period=period).pairs)
+
+
 @pytest.mark.parametrize("case,period", [
     ("spheres", 0.012),    # one-sphere bodies, many cells along z
     ("clump8", 0.02),      # clumps about 10 mm long: one or two body cells along z
