@@ -13,7 +13,7 @@ import os
 # for spheres; one thread was also faster (6.5e6 against 5.6e6). A layer the user names
 # (NUMBA_THREADING_LAYER or NUMBA_THREADING_LAYER_PRIORITY) wins; a missing OpenMP runtime falls
 # back to the next layer. On an oversubscribed machine OpenMP's waiting threads spin and tbb
-# was faster (bench_liggghts_drum.py docstring): NUMBA_THREADING_LAYER=tbb there. Set before
+# was faster (docs/liggghts-comparison.md): NUMBA_THREADING_LAYER=tbb there. Set before
 # the first parallel region runs (Numba reads it then).
 if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
     os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = "omp tbb workqueue"
