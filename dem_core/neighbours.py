@@ -22,10 +22,11 @@ writes only its own slice: no races, no atomics, no floating-point reductions. (
 sphere-level search, ``method="spheres"``, scans once: it reads cell-sorted copies of the
 positions, so each cell's spheres are contiguous in memory, and keeps each sphere's first
 `SPHERE_SCRATCH` partners in a scratch row that the fill copies; a sphere with more is scanned
-again. 1.8x faster than two scans of ``sphere_pos`` for the 32-sphere seeds' slice, same list.) The output is
-therefore identical bit for bit for any thread count, and it is sorted lexicographically by
-``(i, j)`` by construction (spheres of a body are contiguous and the body neighbours of each
-body are sorted), with ``i < j`` because sphere indices grow with body index.
+again. 1.8x faster than two scans of ``sphere_pos`` for the 32-sphere seeds' slice, same list.)
+The output is therefore identical bit for bit for any thread count, and it is sorted
+lexicographically by ``(i, j)`` by construction (spheres of a body are contiguous and the body
+neighbours of each body are sorted), with ``i < j`` because sphere indices grow with body
+index.
 
 Rebuild criterion: the list stays valid while no sphere has moved more than ``skin / 2``
 since it was built (two spheres closing head-on then close the gap by at most ``skin``).
@@ -378,8 +379,8 @@ SPHERE_SCRATCH = 24
 def _scan_sorted_cells(i, xi, yi, zi, ri, bi, out, n_max, xs, ys, zs, rs, bs, ids, cell, skin, dims,
                        cell_first, period):
     """Partners j > i (other bodies) of sphere i (at xi, yi, zi, radius ri, body bi), from the
-    27 cells around its `cell`: counts them
-    all and writes the first `n_max` into `out`, in scan order. Reads the cell-sorted copies
+    27 cells around its `cell`: counts them all and writes the first `n_max` into `out`, in
+    scan order. Reads the cell-sorted copies
     (``xs[k]`` is the x of sphere ``ids[k]``, the k-th in cell order): each cell's spheres are
     contiguous, so the scan reads memory in runs; the arithmetic is that of reading
     ``sphere_pos`` (the same bits, the same pairs)."""

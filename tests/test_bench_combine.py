@@ -41,3 +41,24 @@ def test_combine_counts_a_seed_once_and_refuses_other_settings():
     assert twice.returncode == 0 and "over 4 packings" in twice.stdout
     mixed = _combine(PAIRED, OWN_FILLS)   # LIGGGHTS from seedcal's beds against its own fills
     assert mixed.returncode != 0 and "angle_bed" in mixed.stderr
+
+
+MESH_512 = ROOT / "benchmarks" / "results" / "liggghts_drum_angle_a_512gon_1_6.txt"
+PAIRED_5_12 = ROOT / "benchmarks" / "results" / "liggghts_drum_angle_a_paired_5_12.txt"
+
+
+def test_combine_takes_one_code_per_file_and_compares_liggghts_settings_only_where_used():
+    # seedcal's rows from the 104-gon runs, LIGGGHTS's from the 512-gon run: allowed (seedcal
+    # does not see the mesh), and the seeds without a LIGGGHTS row are left out and said
+    out = _combine(f"{MESH_512}::liggghts", f"{PAIRED}::seedcal", f"{PAIRED_5_12}::seedcal")
+    assert out.returncode == 0, out.stderr
+    assert "segments=512" in out.stdout
+    assert "packing seeds 1 2 3 4 5 6 (left out, one code only: 7 8 9 10 11 12)" in out.stdout
+    got = _means(out.stdout)
+    lig = [float(m.group(1)) for m in re.finditer(r"liggghts seed \d+\s+steady mean\s+([\d.]+)", MESH_512.read_text())]
+    assert got["liggghts"][0] == pytest.approx(sum(lig) / len(lig), abs=0.005)
+    # both files' LIGGGHTS rows: the meshes differ, so it is refused, naming the setting
+    mixed = _combine(MESH_512, PAIRED)
+    assert mixed.returncode != 0 and "segments" in mixed.stderr
+    bad = _combine(f"{PAIRED}::yade")
+    assert bad.returncode != 0 and "after '::'" in bad.stderr
