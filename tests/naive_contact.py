@@ -113,12 +113,14 @@ def edem_rvd_torque(mu_r, fn_abs, r_eff, n, w_i, w_j, distance=1.0):
 
 
 def cdt_torque(mu_r, fn_elastic, lever, n, w_rel):
-    """LIGGGHTS CDT: -mu_r (k_n delta) R w_r/|w_r|, w_r = w_rel projected on the shear plane."""
+    """LIGGGHTS CDT as rolling_model_cdt.h writes it: r = mu_r (k_n delta) R w_r/|w_r| with
+    the full w_r = w_rel, its normal part then removed; the torque on i is -r."""
     n = np.asarray(n, float)
-    wr = (np.eye(3) - np.outer(n, n)) @ np.asarray(w_rel, float)
-    if np.linalg.norm(wr) == 0:
+    w = np.asarray(w_rel, float)
+    if np.linalg.norm(w) == 0:
         return np.zeros(3)
-    return -mu_r * fn_elastic * lever * wr / np.linalg.norm(wr)
+    r = mu_r * fn_elastic * lever * w / np.linalg.norm(w)
+    return -(r - np.dot(r, n) * n)
 
 
 def walton_braun(delta, delta_max, k1, k2):

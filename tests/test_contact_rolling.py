@@ -156,3 +156,29 @@ def test_spin_about_the_normal():
     assert -np.polyfit(t[sel], wz[sel], 1)[0] == pytest.approx(rate_ref, rel=0.02)
     out_cdt = _run(2, mu_r, 0.0, w0, seconds=0.05)[0]
     assert out_cdt[-1, 4] == pytest.approx(w0, rel=1e-9)
+
+
+def test_cdt_resists_rolling_less_when_the_sphere_also_spins():
+    # LIGGGHTS's CDT divides by the FULL |w_r| and removes the normal part of the torque after:
+    # a sphere rolling at w_y = v/R_c while spinning at a constant w_z (CDT puts no torque on
+    # the spin) feels M_r = mu_r F_n R_c w_y / sqrt(w_y^2 + w_z^2), so with the rolling-without-
+    # slip relation of the test above dv/dt = a_ref w_y / sqrt(w_y^2 + w_z^2). Dividing by the
+    # tangential part alone (seedcal before the fix) would give a_ref throughout.
+    mu_r, v0, w0z = 0.005, 0.02, 10.0
+    out, radius, mass, inertia, d0 = _run(2, mu_r, v0, w0z, seconds=0.3)
+    rl = radius - d0
+    a_ref = -mu_r * mass * 9.81 * (radius - d0 / 2) * rl / (inertia + mass * rl**2)
+    t, v, wz = out[:, 0], out[:, 2], out[:, 4]
+    assert np.max(np.abs(wz - w0z)) < 1e-9 * w0z
+    # the closed ODE, integrated finely (explicit midpoint at 1e-5 s; smooth right-hand side)
+    rate = lambda vel: a_ref * (vel / rl) / math.hypot(vel / rl, w0z)
+    h, vel, ref = 1e-5, v0, []
+    for _ in range(len(t)):
+        vel += h * rate(vel + 0.5 * h * rate(vel))
+        ref.append(vel)
+    ref = np.array(ref)
+    sel = (t > 0.05) & (v > 0.2 * v0)
+    # the simulated slow-down follows the ODE within 2 %, and is clearly less than without spin
+    drop, drop_ref = v0 - v[sel], v0 - ref[sel]
+    assert np.allclose(drop, drop_ref, rtol=0.02)
+    assert np.all(drop < 0.9 * (-a_ref) * t[sel])

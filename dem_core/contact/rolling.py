@@ -27,11 +27,16 @@ a wall: pass w_j = 0). As documented it resists the rotational part of the slidi
 the contact (w_i + w_j), not the relative rolling (w_i - w_j); we implement what the page says
 and flag the reading here.
 
-LIGGGHTS CDT: `rolling_friction cdt` (LIGGGHTS-PUBLIC 3.8 rolling_model_cdt.h; Aspherix doc
-gran_rolling_friction_cdt): tau_i = -mu_r (k_n delta_n) R w_r/|w_r| with w_r the part of
-w_i - w_j normal to n (torsion removed), k_n delta_n the ELASTIC normal force, lever R* for
-particle pairs, r_i - delta_n/2 against a wall with w_r = w_i (the wall's rotation is not
-subtracted); tau_j = -tau_i.
+LIGGGHTS CDT: `rolling_friction cdt` (LIGGGHTS-PUBLIC 3.8 rolling_model_cdt.h, the code, which
+the Debian package runs; Aspherix doc gran_rolling_friction_cdt): with w_r = w_i - w_j (w_i
+against a wall: the wall's rotation is not subtracted), tau_i = -mu_r (k_n delta_n) R
+(w_r - (w_r . n) n) / |w_r|: the torque along the unit vector of the FULL w_r, with its
+normal (torsion) part removed afterwards, so its magnitude is mu_r k_n delta_n R |w_r,t|/|w_r|
+and a contact whose relative rotation has a spin part resists rolling less (pure spin: no
+torque). k_n delta_n is the ELASTIC normal force, the lever R* for particle pairs and
+r_i - delta_n/2 against a wall; tau_j = -tau_i. (Up to this version seedcal divided by |w_r,t|
+instead, a torque of the full mu_r k_n delta_n R whatever the spin: found by rereading the
+source against the drum benchmark's sphere offset.)
 
 Known property of every constant-torque model (EDEM's included): near w = 0 the torque flips
 sign every step, so a body at rest jitters with |dw| ~ tau dt / I instead of staying still.
@@ -96,15 +101,15 @@ def cdt_torque(mu_r, fn_elastic, lever, nx, ny, nz, wrx, wry, wrz):
 
     mu_r [-]; fn_elastic [N] elastic normal force k_n delta_n (`fn_elastic` of
     `hertz_mindlin`); lever [m] R* (pairs) or r_i - delta_n/2 (walls); (nx, ny, nz) unit
-    normal; (wrx, wry, wrz) [rad/s] w_i - w_j (w_i against a wall). The part of w_r along n
-    is removed.
+    normal; (wrx, wry, wrz) [rad/s] w_i - w_j (w_i against a wall). The torque lies along
+    w_r/|w_r|, and its part along n is then removed (as LIGGGHTS does, in that order).
     """
-    wn = wrx * nx + wry * ny + wrz * nz
-    tx = wrx - wn * nx
-    ty = wry - wn * ny
-    tz = wrz - wn * nz
-    t = math.sqrt(tx * tx + ty * ty + tz * tz)
-    if t == 0.0:
+    w = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
+    if w == 0.0:
         return 0.0, 0.0, 0.0
-    c = -mu_r * fn_elastic * lever / t
-    return c * tx, c * ty, c * tz
+    c = mu_r * fn_elastic * lever / w
+    tx = c * wrx
+    ty = c * wry
+    tz = c * wrz
+    tn = tx * nx + ty * ny + tz * nz
+    return -(tx - tn * nx), -(ty - tn * ny), -(tz - tn * nz)
