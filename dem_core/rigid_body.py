@@ -19,7 +19,12 @@ Properties (measured in tests/test_rigid_body.py): second order, time-reversible
 symplectic; with no torque the world angular momentum is conserved to round-off and the
 kinetic energy oscillates with an amplitude O((|omega| dt)^2) without secular drift. The
 quaternion is renormalised after each drift (round-off only). A spherical top (equal
-moments: single spheres) takes the exact rotation about its constant angular velocity instead. Forces used in step 3 see the
+moments: single spheres) takes the exact rotation about its constant angular velocity instead,
+and its kick is taken in the world frame (I w + h T, frame-free for equal moments). In the
+engine's step (`_move_body`) a single sphere at its body's centre is not turned at all: no
+force depends on a sphere's orientation, so, as LIGGGHTS's ``nve/sphere``, its quaternion
+keeps its initial value (that saves a sine, a cosine and five rotations per sphere and step,
+a third of a 4 mm-sphere drum's step). Forces used in step 3 see the
 half-step velocities v(t + dt/2), as in LIGGGHTS's velocity Verlet.
 
 The stored angular velocity is in the WORLD frame (dem_core convention, see
@@ -103,13 +108,20 @@ def _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, 
     body_vel[b, 0] += h * body_force[b, 0] * inv_m
     body_vel[b, 1] += h * body_force[b, 1] * inv_m
     body_vel[b, 2] += h * body_force[b, 2] * inv_m
+    i1, i2, i3 = body_inertia[b, 0], body_inertia[b, 1], body_inertia[b, 2]
+    if i1 == i2 and i2 == i3:
+        # a spherical top (a single sphere): I w + h T is the same in every frame, so the
+        # update is taken in the world frame, without the two rotations
+        body_angvel[b, 0] = (i1 * body_angvel[b, 0] + h * body_torque[b, 0]) / i1
+        body_angvel[b, 1] = (i1 * body_angvel[b, 1] + h * body_torque[b, 1]) / i1
+        body_angvel[b, 2] = (i1 * body_angvel[b, 2] + h * body_torque[b, 2]) / i1
+        return
     w, x, y, z = body_quat[b, 0], body_quat[b, 1], body_quat[b, 2], body_quat[b, 3]
     # body-frame angular momentum plus the body-frame torque impulse
     ox, oy, oz = quat_rotate_inv(w, x, y, z, body_angvel[b, 0], body_angvel[b, 1],
                                  body_angvel[b, 2])
     tx, ty, tz = quat_rotate_inv(w, x, y, z, body_torque[b, 0], body_torque[b, 1],
                                  body_torque[b, 2])
-    i1, i2, i3 = body_inertia[b, 0], body_inertia[b, 1], body_inertia[b, 2]
     ox = (i1 * ox + h * tx) / i1
     oy = (i2 * oy + h * ty) / i2
     oz = (i3 * oz + h * tz) / i3
@@ -254,8 +266,18 @@ def _move_body(b, h, dt, period, z0, lim, body_pos, body_vel, body_quat, body_an
     sqrt(lim) from their place at the last neighbour-list build (nearest image)."""
     _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
                body_torque)
-    _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
-    _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos)
+    s0 = body_first[b]
+    if (body_first[b + 1] == s0 + 1 and sphere_local[s0, 0] == 0.0
+            and sphere_local[s0, 1] == 0.0 and sphere_local[s0, 2] == 0.0):
+        # a single sphere at its body's centre: no force depends on its orientation, so (as
+        # LIGGGHTS's nve/sphere) its quaternion is not integrated; its w is constant in free
+        # flight (a spherical top), and the sphere sits at the centre of mass
+        for c in range(3):
+            body_pos[b, c] += dt * body_vel[b, c]
+            sphere_pos[s0, c] = body_pos[b, c]
+    else:
+        _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
+        _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos)
     if period is not None:
         _wrap_body(b, period, z0, body_pos, body_first, sphere_pos)
     far = 0

@@ -234,3 +234,41 @@ def test_spherical_top_rotates_exactly_about_its_angular_velocity():
     got = Rotation.from_quat(state.body_quat[0, [1, 2, 3, 0]])
     assert (got.inv() * ref).magnitude() < 1e-10  # 26 rad turned; round-off only
     np.testing.assert_allclose(state.body_angvel, w, rtol=1e-11)  # round-off, 2000 steps
+
+
+def test_single_sphere_step_skips_its_orientation_and_keeps_the_motion():
+    # A single sphere at its body's centre: the engine's step (`_move_body`) neither turns its
+    # quaternion nor rotates w into a body frame (its kick is I w + h T in the world frame);
+    # the general kernels (which still turn it) give the same motion to round-off.
+    from dem_core.engine import _kick_drift_place
+    rng = np.random.default_rng(5)
+    tpl = RigidTemplate.sphere(2e-3, 489.0)
+    q = _random_quats(rng, 3)
+    pos = rng.normal(size=(3, 3)) * 0.01
+    force, torque = rng.normal(0, 1e-3, (3, 3)), rng.normal(0, 1e-7, (3, 3))
+    h, dt = 5e-6, 1e-5
+    runs = []
+    for engine_step in (True, False):
+        st = build_state(tpl, pos, quaternions=q, velocities=np.full((3, 3), 0.1),
+                         angular_velocities=[[3.0, -2.0, 40.0], [0.0, 5.0, 0.0], [1.0, 1.0, 1.0]])
+        q0 = st.body_quat.copy()
+        if engine_step:
+            _kick_drift_place(h, dt, None, 0.0, 1.0, st.body_pos, st.body_vel, st.body_quat,
+                              st.body_angvel, st.body_mass, st.body_inertia, force, torque,
+                              st.body_first, st.sphere_local, st.sphere_pos, st.sphere_pos.copy())
+        else:
+            rb._kick(h, st.body_vel, st.body_angvel, st.body_quat, st.body_mass, st.body_inertia,
+                     force, torque)
+            rb._drift(dt, st.body_pos, st.body_vel, st.body_quat, st.body_angvel, st.body_inertia)
+            rb._sphere_positions(st.body_pos, st.body_quat, st.body_first, st.sphere_local,
+                                 st.sphere_pos)
+        runs.append(st)
+    fast, general = runs
+    assert np.array_equal(fast.body_quat, q0)                 # not turned
+    assert not np.allclose(general.body_quat, q0, atol=1e-6)  # the general drift turns it
+    assert np.array_equal(fast.body_pos, general.body_pos)
+    assert np.array_equal(fast.sphere_pos, fast.body_pos)
+    np.testing.assert_allclose(fast.body_angvel, general.body_angvel, rtol=0, atol=1e-14 * 40.0)
+    # the world-frame kick is the body-frame one: w' = w + h T / I for equal moments
+    w0 = np.array([[3.0, -2.0, 40.0], [0.0, 5.0, 0.0], [1.0, 1.0, 1.0]])
+    np.testing.assert_allclose(fast.body_angvel, w0 + h * torque / tpl.inertia[0], rtol=1e-14)
