@@ -5,7 +5,14 @@ Kernels import their decorator options from here so that one switch changes them
 """
 from __future__ import annotations
 
+import hashlib
 import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
 
 # Numba's threading layer: OpenMP first (Numba's own order is tbb, omp, workqueue). Measured
 # with benchmarks/bench_liggghts_drum.py on 2 idle cores (2026-12-12), two threads gave 1.25e7
@@ -20,8 +27,57 @@ if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY
     import numba
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
-# cache=True: compiled kernels are written to __pycache__ so the second process start (tests,
-# CLI runs) skips compilation. fastmath=False: contact maths must stay IEEE-exact so that
+
+
+def source_stamp(package_dir: Path = _PACKAGE_DIR) -> str:
+    """A hash of every .py file under `package_dir` (names and bytes): the key of the kernel cache."""
+    h = hashlib.sha1()
+    for path in sorted(package_dir.rglob("*.py")):
+        h.update(path.relative_to(package_dir).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _kernel_cache_dir(stamp: str) -> str | None:
+    """The first writable of <dem_core>/__pycache__/numba and ~/.cache/seedcal/numba (or
+    $XDG_CACHE_HOME's), with the folder `stamp` in it; folders of other stamps that nobody has
+    touched for an hour are removed (nothing can load them any more). None: none is writable
+    (then Numba's own default applies)."""
+    cache_home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    for root in (_PACKAGE_DIR / "__pycache__" / "numba", cache_home / "seedcal" / "numba"):
+        try:
+            (root / stamp).mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=root / stamp):
+                pass
+        except OSError:
+            continue
+        for old in root.iterdir():
+            try:
+                if old.name != stamp and old.is_dir() and time.time() - old.stat().st_mtime > 3600:
+                    shutil.rmtree(old, ignore_errors=True)
+            except OSError:
+                pass
+        return str(root / stamp)
+    return None
+
+
+# Numba's on-disk cache keys a kernel by the timestamp and size of its OWN file only: a kernel
+# that calls (inlines) a kernel of another file keeps its cached machine code when only the
+# callee's file changes. Seen here: after an edit of contact/rolling.py, forces._forces still
+# ran the old rolling torque from its cache; a `git pull` into an editable install would do
+# the same to a user, silently. So the kernels' cache lives in a folder named after a hash of
+# all of dem_core's sources, and any change starts a fresh one. Set here, before any kernel is
+# decorated (Numba picks a kernel's cache folder then). A NUMBA_CACHE_DIR the user sets wins.
+KERNEL_CACHE_DIR = None
+if "NUMBA_CACHE_DIR" not in os.environ:
+    import numba
+    KERNEL_CACHE_DIR = _kernel_cache_dir(source_stamp())
+    if KERNEL_CACHE_DIR is not None:
+        numba.config.CACHE_DIR = KERNEL_CACHE_DIR
+
+# cache=True: compiled kernels are written to the folder above so the second process start
+# (tests, CLI runs) skips compilation. fastmath=False: contact maths must stay IEEE-exact so that
 # results are bitwise reproducible for the same seed and thread count; error_model="numpy":
 # no Python-style ZeroDivisionError checks inside hot loops (a division by zero gives inf/nan,
 # which the Python layer detects and reports).
