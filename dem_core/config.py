@@ -28,7 +28,6 @@ if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
 
-
 def source_stamp(package_dir: Path = _PACKAGE_DIR) -> str:
     """A hash of every .py file under `package_dir` (names and bytes): the key of the kernel cache."""
     h = hashlib.sha1()

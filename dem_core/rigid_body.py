@@ -23,8 +23,9 @@ moments: single spheres) takes the exact rotation about its constant angular vel
 and its kick is taken in the world frame (I w + h T, frame-free for equal moments). In the
 engine's step (`_move_body`) a single sphere at its body's centre is not turned at all: no
 force depends on a sphere's orientation, so, as LIGGGHTS's ``nve/sphere``, its quaternion
-keeps its initial value (that saves a sine, a cosine and five rotations per sphere and step,
-a third of a 4 mm-sphere drum's step). Forces used in step 3 see the
+keeps its initial value (that saves the drift's sine, cosine and two square roots and the
+rotations of the drift and the placement: measured, over a quarter of a 4 mm-sphere drum's
+step). Forces used in step 3 see the
 half-step velocities v(t + dt/2), as in LIGGGHTS's velocity Verlet.
 
 The stored angular velocity is in the WORLD frame (dem_core convention, see

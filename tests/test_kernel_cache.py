@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import dem_core
 from dem_core.config import source_stamp
 
@@ -42,6 +44,7 @@ def _cache_dirs(env):
     return out[0], out[1], out[2]
 
 
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="no kernels, no cache")
 def test_kernels_cache_under_the_stamp_unless_the_user_names_a_folder(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     ours, numbas, forces = _cache_dirs(env)
