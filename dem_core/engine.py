@@ -72,7 +72,7 @@ from dem_core.contact.hertz_mindlin import LIMIT_TOTAL_FORCE, LIMIT_TRUNCATE_SPR
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
-from dem_core.forces import SLOT_COLUMNS, _forces
+from dem_core.forces import CROSS_COLUMNS, _forces
 from dem_core.rigid_body import _move_body, _wrap_bodies
 from dem_core.state import State
 from dem_core.timestep import check_time_step, recommend_time_step
@@ -81,8 +81,6 @@ from seedcal.errors import InputError
 __all__ = ["EngineConfig", "Engine", "SimulationError", "TANGENTIAL_LIMITS"]
 
 TANGENTIAL_LIMITS = {"truncate_spring": LIMIT_TRUNCATE_SPRING, "total_force": LIMIT_TOTAL_FORCE}
-
-_NO_SLOTS = np.empty((0, SLOT_COLUMNS))   # the slot buffer of a one-thread run: none
 
 
 class SimulationError(InputError):
@@ -207,10 +205,11 @@ def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_qua
 
 
 @jit(**JIT)
-def _advance(n_steps, dt, direct, gx, gy, gz, half_skin, moving_walls, period, z0,
+def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
              body_pos, body_vel, body_quat, body_angvel, body_mass, body_inertia,
              body_material, body_first, sphere_body, sphere_local, sphere_pos, sphere_radius,
-             ref_pos, pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
+             ref_pos, pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
+             cross_body_first, cross_body, cross_out,
              wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
              wall_origin, wall_material, wall_hist,
              e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
@@ -242,9 +241,10 @@ def _advance(n_steps, dt, direct, gx, gy, gz, half_skin, moving_walls, period, z
         # touch no body's kinematics)
         last = step == n_steps - 1
         move_dt = 0.0 if last else dt
-        far = _forces(dt, h, direct, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
+        far = _forces(dt, h, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
                       body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
-                      pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
+                      pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
+                      cross_body_first, cross_body, cross_out,
                       wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
                       wall_origin, wall_material, wall_hist,
                       e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
@@ -376,42 +376,44 @@ class Engine:
         self.neighbour_list = nl
         self.pairs = nl.pairs
         self.pair_overlap = np.zeros(nl.n_pairs)
-        self.slot_out = _NO_SLOTS   # allocated by _direct() when more than one thread runs
+        self.pair_owners = None   # made by _owners() for the thread count that runs
         self.ref_pos = nl.ref_pos
         self.rebuilds += 1
 
-    def _direct(self) -> bool:
-        """Whether the force kernel takes its one-thread path (its `direct` flag); on more
-        threads the per-body slot buffer is made to fit the pairs first. Only that path uses
-        it and writes every slot before reading it, so it is neither zeroed nor kept on one
-        thread (two 64-byte slots per pair: ~110 MB for `reference`'s 0.9 M pairs)."""
-        if numba.get_num_threads() == 1:
-            return True
-        if self.slot_out.shape[0] != 2 * self.pairs.shape[0]:
-            self.slot_out = np.empty((2 * self.pairs.shape[0], SLOT_COLUMNS))
-        return False
+    def _owners(self):
+        """The split of the pair stage between the threads now running
+        (`neighbours.pair_owners`), made after each rebuild or change of thread count, with the
+        crossing pairs' buffer (not zeroed: a row is read only in a step its pair touches, which
+        writes it first). One thread: no crossing pairs, no buffer."""
+        n = numba.get_num_threads()
+        if self.pair_owners is None or self.pair_owners.n_owners != n:
+            self.pair_owners = neighbours.pair_owners(self.pairs, self.state.sphere_body,
+                                                      self.state.n_bodies, n)
+            self.cross_out = np.empty((self.pair_owners.cross.shape[0], CROSS_COLUMNS))
+        return self.pair_owners
 
     def _args(self):
-        st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
+        st, w, it = self.state, self.walls, self.interactions
+        owners = self._owners()
         return (st.body_pos, st.body_vel, st.body_quat, st.body_angvel, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body,
                 st.sphere_local, st.sphere_pos, st.sphere_radius, self.ref_pos,
-                self.pairs, self.pair_history, self.pair_overlap, self.slot_out,
-                nl.body_pair_first, nl.body_pair_slot, w.kind, w.point, w.normal, w.radius,
+                self.pairs, self.pair_history, self.pair_overlap, *owners.arrays(),
+                self.cross_out, w.kind, w.point, w.normal, w.radius,
                 w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta, it.static_friction,
                 it.rolling_friction, bool(self.config.clip_attractive), self._limit_mode,
                 self._rolling, self.force, self.torque, self.contacts, self.overlap)
 
     def _compute_forces(self, kick_h=0.0):
         """Forces at the current positions; then a kick by kick_h when it is > 0."""
-        st, w, it, nl = self.state, self.walls, self.interactions, self.neighbour_list
+        st, w, it = self.state, self.walls, self.interactions
         g = self.gravity
-        direct = self._direct()   # before self.slot_out is read: it may size the slot buffer
-        _forces(self.dt_s, kick_h, direct, g[0], g[1], g[2], self._kperiod,
+        owners = self._owners()   # before self.cross_out is read: it may size that buffer
+        _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod,
                 st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
-                st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap, self.slot_out,
-                nl.body_pair_first, nl.body_pair_slot, w.kind, w.point,
+                st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap,
+                *owners.arrays(), self.cross_out, w.kind, w.point,
                 w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta,
                 it.static_friction, it.rolling_friction, bool(self.config.clip_attractive),
                 self._limit_mode, self._rolling, self.force, self.torque, self.contacts,
@@ -490,8 +492,7 @@ class Engine:
             for every, _ in obs:
                 limit = min(limit, every - self.step % every)
             g = self.gravity
-            direct = self._direct()   # before _args: it may size the slot buffer
-            n, midway = _advance(limit, self.dt_s, direct, g[0], g[1],
+            n, midway = _advance(limit, self.dt_s, g[0], g[1],
                                  g[2], half_skin, self._moving_walls, self._kperiod,
                                  self.period_origin, *self._args())
             if midway:

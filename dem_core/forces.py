@@ -2,7 +2,7 @@
 
 One call of `_forces` does, in this order:
 
-1. ``prange`` over the sphere-sphere pairs of the neighbour list (an ``(m,2)`` int32 array,
+1. The sphere-sphere pairs of the neighbour list (an ``(m,2)`` int32 array,
    i < j, spheres of different bodies, sorted lexicographically; history ``(m,3)`` aligned with
    it): geometry (n from j to i, delta = r_i + r_j - |x_i - x_j|, contact point c at the middle
    of the overlap, ``c = x_i - (r_i - delta/2) n``, which is also ``x_j + (r_j - delta/2) n``,
@@ -17,13 +17,16 @@ One call of `_forces` does, in this order:
    its two bodies (F on i and -F on j; torques ``(c - X_b) x F`` about each body's centre of
    mass plus the rolling-friction torque of each side, `dem_core.contact.rolling`, EDEM
    standard by default, whose lever is the distance from the body's centre of mass to the
-   contact point; the relative overlap) written into that body's row of ``slot_out`` (one
-   slot per pair and body, `dem_core.neighbours.body_contact_index`, built at each
-   neighbour-list rebuild; each body's slots in increasing pair order; columns in
-   SLOT_COLUMNS' comment).
-2. ``prange`` over bodies: each body sums its slots in order (a contiguous read; the sum order
-   is fixed, so the result is bitwise identical for any thread count), then its own
-   sphere-wall contacts (spheres in body order, walls in wall order; dense wall history
+   contact point; the relative overlap), summed into each body in increasing pair order.
+   The threads share that work as `dem_core.neighbours.pair_owners` splits it (built by the
+   caller for its thread count at each neighbour-list rebuild): (a) ``prange`` over the
+   crossing pairs, whose two bodies belong to different threads, each kept in its row of
+   ``cross_out`` (columns in CROSS_COLUMNS' comment); (b) ``prange`` over the owners: each
+   sums, for each of its bodies, the crossing pairs on the body's j side, then runs through
+   its own pairs in order, computing each and adding it to both bodies, or adding a crossing
+   pair's i side. Every body's sum has the one-thread order, so the forces are the same bits
+   for any thread count, without a per-pair buffer for the pairs inside one owner.
+2. ``prange`` over bodies: each body adds its own sphere-wall contacts (spheres in body order, walls in wall order; dense wall history
    ``(ns, nw, 3)``, see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's
    velocity at the contact point subtracted), then gravity ``m g``; with ``kick_h > 0`` the
    body's velocities then take the step's second kick by kick_h (`dem_core.rigid_body`), in
@@ -33,13 +36,8 @@ One call of `_forces` does, in this order:
    A body's motion touches only that body's rows, and every pair was summed in step 1, so
    moving body b while other bodies are still summing changes none of their inputs.
 
-On one thread (argument ``direct``, which the caller sets when it runs on one thread, as the
-engine does for systems of fewer than `dem_core.config.PARALLEL_MIN_SPHERES` spheres; an
-argument, since a kernel that asks Numba for its thread count cannot be cached) step 1 runs
-serially and each touching pair adds its results to its two bodies at once, in pair order;
-step 2 then starts from those sums instead of reading the slots (which it does not write). It
-is the same additions in the same order, so the forces are the same bits (tests/test_engine.py
-compares thread counts), without the second pass.
+On one thread (one owner) there are no crossing pairs: step 1 is the plain loop over the pairs,
+in order, each added to its two bodies at once.
 
 The kernel's ``period`` is a float > 0 or None (not periodic; `dem_core.neighbours.kernel_period`):
 Numba compiles one version for each, the None one without any image arithmetic.
@@ -65,13 +63,13 @@ from dem_core.rigid_body import _kick_body, _move_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
 
-__all__ = ["compute_forces", "SLOT_COLUMNS"]
+__all__ = ["compute_forces", "CROSS_COLUMNS"]
 
-# slot_out (2m, SLOT_COLUMNS), one row per (pair, body) slot of `neighbours.body_contact_index`:
-# force on the body (0:3), torque on it (3:6), delta / smaller radius (6), overlap delta [m] (7;
-# 0 when not touching, the other columns then stale); written on more than one thread only.
-# Eight columns: a 64-byte row
-SLOT_COLUMNS = 8
+# cross_out (c, CROSS_COLUMNS), one row per crossing pair of `neighbours.pair_owners`, written
+# only while the pair touches (its pair_overlap > 0 says the row is current): F on body i (0:3;
+# -F on j), delta / smaller radius (3), torque on body i (4:7), torque on body j (8:11);
+# 7 and 11 pad
+CROSS_COLUMNS = 12
 
 
 @jit(**JIT)
@@ -183,11 +181,12 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
 
 
 @jit(**PARALLEL_JIT)
-def _forces(dt, kick_h, direct, gx, gy, gz, period,
+def _forces(dt, kick_h, gx, gy, gz, period,
             body_pos, body_vel, body_angvel, body_quat, body_mass, body_inertia,
             body_material, body_first,
             sphere_body, sphere_pos, sphere_radius,
-            pairs, pair_hist, pair_overlap, slot_out, pair_first, pair_slot,
+            pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
+            cross_body_first, cross_body, cross_out,
             wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
             wall_origin, wall_material, wall_hist,
             e_eff, g_eff, beta, mu_s, mu_r,
@@ -198,29 +197,81 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
     also starts the next step in the same loop (`rigid_body._move_body`: kick by kick_h, drift
     by move_dt, its spheres placed and wrapped into the period about z0), and the call returns
     how many spheres lie farther than sqrt(lim) from ``ref_pos`` (> 0: rebuild); else 0."""
-    m = pairs.shape[0]
     nb = body_pos.shape[0]
-    # ---- 1. sphere-sphere pairs, one per iteration. On one thread each touching pair adds its
-    # results to its two bodies at once, in pair order, which is the order in which the body
-    # loop reads the slots: the same sums, bit for bit, without the slots' write and read
-    # (`direct` is the caller's: True when it runs on one thread; either value gives the same
-    # bits, it only picks the faster path)
-    if direct:
-        for b in range(nb):
-            for c in range(3):
-                body_force[b, c] = 0.0
-                body_torque[b, c] = 0.0
-            body_contacts[b] = 0
-            body_overlap[b] = 0.0
-        for k in range(m):
+    # ---- 1a. crossing pairs (sphere j in a later owner's body): computed first, results kept
+    for c in prange(cross.shape[0]):
+        touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
+            cross[c], dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
+            sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+            e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
+        if touch:   # else pair_overlap says so, and the row is not read
+            cross_out[c, 0] = fx
+            cross_out[c, 1] = fy
+            cross_out[c, 2] = fz
+            cross_out[c, 3] = rel
+            cross_out[c, 4] = tix
+            cross_out[c, 5] = tiy
+            cross_out[c, 6] = tiz
+            cross_out[c, 8] = tjx
+            cross_out[c, 9] = tjy
+            cross_out[c, 10] = tjz
+    # ---- 1b. each owner sums its bodies, every body in increasing pair order: first its
+    # crossing pairs on the j side (all earlier than the owner's own pairs), then the owner's
+    # run of pairs (a pair's two bodies are then both its own, or it is crossing and only its i
+    # side is added here). One owner: the plain loop over all pairs, in order
+    for t in prange(own_bodies.shape[0] - 1):
+        for b in range(own_bodies[t], own_bodies[t + 1]):
+            fbx = 0.0
+            fby = 0.0
+            fbz = 0.0
+            tbx = 0.0
+            tby = 0.0
+            tbz = 0.0
+            touching = 0
+            deepest = 0.0
+            for e in range(cross_body_first[b], cross_body_first[b + 1]):
+                c = cross_body[e]
+                if pair_overlap[cross[c]] <= 0.0:
+                    continue
+                touching += 1
+                deepest = max(deepest, cross_out[c, 3])
+                fbx -= cross_out[c, 0]
+                fby -= cross_out[c, 1]
+                fbz -= cross_out[c, 2]
+                tbx += cross_out[c, 8]
+                tby += cross_out[c, 9]
+                tbz += cross_out[c, 10]
+            body_force[b, 0] = fbx
+            body_force[b, 1] = fby
+            body_force[b, 2] = fbz
+            body_torque[b, 0] = tbx
+            body_torque[b, 1] = tby
+            body_torque[b, 2] = tbz
+            body_contacts[b] = touching
+            body_overlap[b] = deepest
+        last = own_bodies[t + 1]
+        c = cross_first[t]
+        for k in range(own_first[t], own_first[t + 1]):
+            bi = sphere_body[pairs[k, 0]]
+            bj = sphere_body[pairs[k, 1]]
+            if bj >= last:   # crossing: computed in 1a, body j sums its side
+                if pair_overlap[k] > 0.0:
+                    body_force[bi, 0] += cross_out[c, 0]
+                    body_force[bi, 1] += cross_out[c, 1]
+                    body_force[bi, 2] += cross_out[c, 2]
+                    body_torque[bi, 0] += cross_out[c, 4]
+                    body_torque[bi, 1] += cross_out[c, 5]
+                    body_torque[bi, 2] += cross_out[c, 6]
+                    body_contacts[bi] += 1
+                    body_overlap[bi] = max(body_overlap[bi], cross_out[c, 3])
+                c += 1
+                continue
             touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
                 k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
                 sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
                 e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
             if not touch:
                 continue
-            bi = sphere_body[pairs[k, 0]]
-            bj = sphere_body[pairs[k, 1]]
             body_force[bi, 0] += fx
             body_force[bi, 1] += fy
             body_force[bi, 2] += fz
@@ -237,65 +288,19 @@ def _forces(dt, kick_h, direct, gx, gy, gz, period,
             body_contacts[bj] += 1
             body_overlap[bi] = max(body_overlap[bi], rel)
             body_overlap[bj] = max(body_overlap[bj], rel)
-    else:
-        # each pair writes what it gives each of its bodies into that body's slot, so that the
-        # body loop reads its own slots in order
-        for k in prange(m):
-            touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
-                k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
-                e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
-            ei = pair_slot[k, 0]
-            ej = pair_slot[k, 1]
-            if not touch:
-                slot_out[ei, 7] = 0.0
-                slot_out[ej, 7] = 0.0
-                continue
-            slot_out[ei, 0] = fx
-            slot_out[ei, 1] = fy
-            slot_out[ei, 2] = fz
-            slot_out[ei, 3] = tix
-            slot_out[ei, 4] = tiy
-            slot_out[ei, 5] = tiz
-            slot_out[ei, 6] = rel
-            slot_out[ei, 7] = pair_overlap[k]
-            # -F on j: x + (-F) is x - F to the bit
-            slot_out[ej, 0] = -fx
-            slot_out[ej, 1] = -fy
-            slot_out[ej, 2] = -fz
-            slot_out[ej, 3] = tjx
-            slot_out[ej, 4] = tjy
-            slot_out[ej, 5] = tjz
-            slot_out[ej, 6] = rel
-            slot_out[ej, 7] = pair_overlap[k]
 
-    # ---- 2. bodies: sum their slots in order (done above on one thread), then own wall
-    # contacts, then gravity
+    # ---- 2. bodies: their own wall contacts, then gravity
     nw = wall_kind.shape[0]
     far = 0
     for b in prange(nb):
-        fbx = body_force[b, 0] if direct else 0.0
-        fby = body_force[b, 1] if direct else 0.0
-        fbz = body_force[b, 2] if direct else 0.0
-        tbx = body_torque[b, 0] if direct else 0.0
-        tby = body_torque[b, 1] if direct else 0.0
-        tbz = body_torque[b, 2] if direct else 0.0
-        touching = body_contacts[b] if direct else 0
-        deepest = body_overlap[b] if direct else 0.0
-        if not direct:
-            for e in range(pair_first[b], pair_first[b + 1]):
-                # pairs not touching are skipped, not summed as zeros: the same bits, since a sum
-                # that starts at +0.0 is never -0.0, and x + 0.0 == x for every other x
-                if slot_out[e, 7] <= 0.0:
-                    continue
-                touching += 1
-                deepest = max(deepest, slot_out[e, 6])
-                fbx += slot_out[e, 0]
-                fby += slot_out[e, 1]
-                fbz += slot_out[e, 2]
-                tbx += slot_out[e, 3]
-                tby += slot_out[e, 4]
-                tbz += slot_out[e, 5]
+        fbx = body_force[b, 0]
+        fby = body_force[b, 1]
+        fbz = body_force[b, 2]
+        tbx = body_torque[b, 0]
+        tby = body_torque[b, 1]
+        tbz = body_torque[b, 2]
+        touching = body_contacts[b]
+        deepest = body_overlap[b]
         mb = body_mass[b]
         matb = body_material[b]
         wbx = body_angvel[b, 0]
@@ -380,8 +385,8 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
             (`dem_core.materials`).
         dt: time step [s] (for the tangential spring increment).
         gravity: acceleration [m/s^2].
-        pair_index: (first, slot) from `dem_core.neighbours.body_contact_index` (built here
-            when None).
+        pair_index: a `dem_core.neighbours.PairOwners` for these pairs (built here for the
+            current Numba thread count when None).
         period: axial period along z [m] (0: not periodic): each pair is taken between sphere
             i and the nearest image of sphere j (`dem_core.neighbours`).
 
@@ -401,7 +406,7 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     if pairs.size and (pairs.min() < 0 or pairs.max() >= ns):
         raise InputError("pairs: sphere index out of range")
     if pair_index is None:
-        pair_index = neighbours.body_contact_index(pairs, state.sphere_body, nb)
+        pair_index = neighbours.pair_owners(pairs, state.sphere_body, nb, numba.get_num_threads())
     nmat = interactions.E_eff.shape[0]
     used = np.concatenate([state.body_material, walls.material])
     if used.size and used.max() >= nmat:
@@ -411,14 +416,13 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     contacts = np.zeros(nb, dtype=np.int32)
     overlap = np.zeros(nb)
     pair_overlap = np.zeros(pairs.shape[0])
-    slot_out = np.zeros((2 * pairs.shape[0], SLOT_COLUMNS))
-    first, slot = pair_index
+    cross_out = np.zeros((pair_index.cross.shape[0], CROSS_COLUMNS))
     g = np.asarray(gravity, dtype=float)
-    _forces(float(dt), 0.0, numba.get_num_threads() == 1, g[0], g[1], g[2],
+    _forces(float(dt), 0.0, g[0], g[1], g[2],
             neighbours.kernel_period(period),
             state.body_pos, state.body_vel, state.body_angvel, state.body_quat,
             state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
-            state.sphere_radius, pairs, pair_history, pair_overlap, slot_out, first, slot,
+            state.sphere_radius, pairs, pair_history, pair_overlap, *pair_index.arrays(), cross_out,
             walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
             walls.origin, walls.material, wall_history,
             interactions.E_eff, interactions.G_eff, interactions.beta,

@@ -52,12 +52,18 @@ the nearest-image displacement, the true one (no sphere moves half a period betw
 wrapping a body into the period neither triggers a rebuild nor changes a key: the contact
 history, keyed by sphere ids, survives the wrap.
 
-Per-body gathering: `body_contact_index` gives each body a run of slots, one per pair it takes
-part in, in ascending pair order (CSR: body b's slots are ``first[b]:first[b + 1]``), and each
-pair its two slots (``slot[k, 0]`` in the body of sphere i, ``slot[k, 1]`` in that of sphere
-j). The force kernel writes each pair's contribution to each of its bodies into that body's
-slot, and each body then sums its own slots in order: contiguous reads, race-free under prange,
-and the same sum order for any thread count.
+Splitting the pair stage between threads: `pair_owners(pairs, sphere_body, nb, T)` gives each
+of T owners (threads) a contiguous run of bodies, ``bodies[t]:bodies[t + 1]`` (about equal
+shares of the pairs' two sides), and with them the run of pairs whose sphere i lies in one of
+those bodies, ``first[t]:first[t + 1]`` (pairs are sorted by i, spheres by body). A pair whose
+sphere j lies in a later owner's body is a crossing pair: ``cross`` lists them in pair order
+(``cross_first[t]:cross_first[t + 1]`` are owner t's), and ``cross_body[cross_body_first[b]:
+cross_body_first[b + 1]]`` are the crossing pairs (indices into ``cross``) of body b on the
+sphere-j side, in pair order. The force kernel computes the crossing pairs first, then each
+owner sums its bodies: crossing pairs on the j side, then its own run of pairs in order
+(computing the others as it goes). Every body thus sums its pairs in increasing pair order, the
+one-thread order, so the forces are the same bits for any number of threads. With one owner
+there are no crossing pairs.
 
 Signatures:
 
@@ -65,8 +71,7 @@ Signatures:
   (`dem_core.state.State`, skin [m]); ``method="spheres"`` runs a plain sphere-level cell list
   (same-body pairs skipped, no body stage) that returns the identical list.
 - ``NeighbourList`` fields: ``pairs`` (m, 2) int32; ``sphere_first`` (ns + 1,) int32 (pairs
-  whose first sphere is i are ``sphere_first[i]:sphere_first[i + 1]``); ``body_pair_first``
-  (nb + 1,) int32, ``body_pair_slot`` (m, 2) int32 (see above);
+  whose first sphere is i are ``sphere_first[i]:sphere_first[i + 1]``);
   ``ref_pos`` (ns, 3) sphere positions at build [m]; ``skin`` [m]; ``n_body_pairs`` (body
   pairs that passed the cull; -1 for method "spheres"); ``period`` [m] (0: not periodic).
   ``NeighbourList.needs_rebuild(sphere_pos) -> bool``.
@@ -81,7 +86,10 @@ Signatures:
   ``period`` is a float > 0 or None (not periodic: Numba prunes the image arithmetic at compile
   time, so that version is the period-free code), ``kernel_period(L)`` converts 0 to None;
   ``_remap_history(old_pairs, old_history, new_pairs, new_history)``;
-  ``_body_contact_index(pairs, sphere_body, nb) -> (first, slot)``.
+  ``_pair_owners(pairs, sphere_body, nb, n_owners) -> (bodies, first, cross, cross_first,
+  cross_body_first, cross_body)``, all int32: (T+1,), (T+1,), (c,), (T+1,), (nb+1,), (c,).
+- ``pair_owners(pairs, sphere_body, n_bodies, n_owners=1) -> PairOwners`` (those arrays as
+  fields; ``.arrays()`` in that order).
 """
 from __future__ import annotations
 
@@ -95,7 +103,7 @@ from dem_core.rigid_body import _min_image, quat_rotate_inv
 from dem_core.state import State
 from seedcal.errors import InputError
 
-__all__ = ["NeighbourList", "build_neighbour_list", "remap_history", "body_contact_index",
+__all__ = ["NeighbourList", "build_neighbour_list", "remap_history", "pair_owners", "PairOwners",
            "check_period", "MAX_CELLS_PER_BODY"]
 
 # Cells per body at most: beyond this the grid would be mostly empty cells (memory and the
@@ -516,24 +524,87 @@ def _remap_history(old_pairs, old_history, new_pairs, new_history):
 
 
 @jit(**JIT)
-def _body_contact_index(pairs, sphere_body, nb):
+def _pair_owners(pairs, sphere_body, nb, n_owners):
     m = pairs.shape[0]
-    first = np.zeros(nb + 1, dtype=np.int32)
+    # each body's pair count (both sides), and its running sum: the owners' share of the work
+    count = np.zeros(nb + 1, dtype=np.int64)
     for p in range(m):
-        first[sphere_body[pairs[p, 0]] + 1] += 1
-        first[sphere_body[pairs[p, 1]] + 1] += 1
+        count[sphere_body[pairs[p, 0]] + 1] += 1
+        count[sphere_body[pairs[p, 1]] + 1] += 1
     for b in range(nb):
-        first[b + 1] += first[b]
-    fill = first[:-1].copy()
-    slot = np.empty((m, 2), dtype=np.int32)
-    for p in range(m):  # ascending p: each body's slots are in pair order
-        bi = sphere_body[pairs[p, 0]]
-        slot[p, 0] = fill[bi]
-        fill[bi] += 1
+        count[b + 1] += count[b]
+    bodies = np.empty(n_owners + 1, dtype=np.int32)
+    bodies[0] = 0
+    b = 0
+    for t in range(1, n_owners):
+        # the first body at which t / n_owners of the pair sides are done
+        while b < nb and count[b] * n_owners < t * count[nb]:
+            b += 1
+        bodies[t] = b
+    bodies[n_owners] = nb
+    owner = np.empty(nb, dtype=np.int32)
+    for t in range(n_owners):
+        for b in range(bodies[t], bodies[t + 1]):
+            owner[b] = t
+    # owner t's pairs: those whose sphere i is in one of its bodies (pairs are sorted by i and
+    # spheres by body, so they are a contiguous run); a crossing pair's sphere j is in a body of a
+    # later owner
+    first = np.empty(n_owners + 1, dtype=np.int32)
+    cross_first = np.empty(n_owners + 1, dtype=np.int32)
+    n_cross = 0
+    t = 0
+    first[0] = 0
+    cross_first[0] = 0
+    per_body = np.zeros(nb + 1, dtype=np.int32)
+    for p in range(m):
+        ti = owner[sphere_body[pairs[p, 0]]]
+        while t < ti:
+            t += 1
+            first[t] = p
+            cross_first[t] = n_cross
         bj = sphere_body[pairs[p, 1]]
-        slot[p, 1] = fill[bj]
-        fill[bj] += 1
-    return first, slot
+        if owner[bj] != ti:
+            n_cross += 1
+            per_body[bj + 1] += 1
+    while t < n_owners:
+        t += 1
+        first[t] = m
+        cross_first[t] = n_cross
+    cross = np.empty(n_cross, dtype=np.int32)
+    for b in range(nb):
+        per_body[b + 1] += per_body[b]
+    fill = per_body[:-1].copy()
+    cross_body = np.empty(n_cross, dtype=np.int32)
+    c = 0
+    for p in range(m):   # ascending p: each body's crossing pairs in pair order
+        bj = sphere_body[pairs[p, 1]]
+        if owner[bj] != owner[sphere_body[pairs[p, 0]]]:
+            cross[c] = p
+            cross_body[fill[bj]] = c
+            fill[bj] += 1
+            c += 1
+    return bodies, first, cross, cross_first, per_body, cross_body
+
+
+@dataclass(frozen=True)
+class PairOwners:
+    """Who sums what in the force kernel's pair stage (`pair_owners`; the module docstring)."""
+
+    bodies: np.ndarray
+    first: np.ndarray
+    cross: np.ndarray
+    cross_first: np.ndarray
+    cross_body_first: np.ndarray
+    cross_body: np.ndarray
+
+    @property
+    def n_owners(self) -> int:
+        return int(self.bodies.shape[0] - 1)
+
+    def arrays(self):
+        """The six arrays, in the force kernel's argument order."""
+        return (self.bodies, self.first, self.cross, self.cross_first, self.cross_body_first,
+                self.cross_body)
 
 
 @dataclass(frozen=True)
@@ -542,8 +613,6 @@ class NeighbourList:
 
     pairs: np.ndarray
     sphere_first: np.ndarray
-    body_pair_first: np.ndarray
-    body_pair_slot: np.ndarray
     ref_pos: np.ndarray
     skin: float
     n_body_pairs: int
@@ -636,8 +705,7 @@ def build_neighbour_list(state: State, skin: float, method: str = "bodies",
             state.sphere_pos, state.sphere_radius, state.sphere_body, skin,
             max(1, MAX_CELLS_PER_BODY * state.n_spheres), kernel_period(period))
         n_body_pairs = -1  # no body stage
-    first, slot = _body_contact_index(pairs, state.sphere_body, nb)
-    return NeighbourList(pairs, sphere_first, first, slot, state.sphere_pos.copy(),
+    return NeighbourList(pairs, sphere_first, state.sphere_pos.copy(),
                          skin, int(n_body_pairs), period)
 
 
@@ -667,11 +735,15 @@ def remap_history(old_pairs, old_history, new_pairs) -> np.ndarray:
     return new_history
 
 
-def body_contact_index(pairs, sphere_body, n_bodies):
-    """(first (nb+1,), slot (m, 2)): body b's pair slots are first[b]:first[b+1], in pair order;
-    pair k sits at slot[k, 0] in its sphere i's body and at slot[k, 1] in sphere j's."""
+def pair_owners(pairs, sphere_body, n_bodies, n_owners=1) -> PairOwners:
+    """Split the pair stage between `n_owners` threads (fields in the module docstring)."""
     pairs = _keys("pairs", pairs)
     sphere_body = np.ascontiguousarray(sphere_body, dtype=np.int32)
     if pairs.size and (pairs.min() < 0 or pairs.max() >= sphere_body.shape[0]):
         raise InputError("pairs: sphere index out of range")
-    return _body_contact_index(pairs, sphere_body, int(n_bodies))
+    if sphere_body.size > 1 and np.any(np.diff(sphere_body) < 0):
+        raise InputError("sphere_body: spheres must be ordered by body")
+    n_owners = int(n_owners)
+    if n_owners < 1:
+        raise InputError(f"n_owners: must be >= 1, got {n_owners}")
+    return PairOwners(*_pair_owners(pairs, sphere_body, int(n_bodies), n_owners))

@@ -31,13 +31,21 @@ def naive_pairs(sphere_pos, sphere_radius, sphere_body, skin, period=0.0):
     return pairs
 
 
-def naive_body_contacts(pairs, sphere_body, n_bodies):
-    """For each body, [(pair index, +1 or -1)] in ascending pair index, by a plain loop."""
-    lists = [[] for _ in range(n_bodies)]
-    for p, (i, j) in enumerate(pairs):
-        lists[sphere_body[i]].append((p, 1))
-        lists[sphere_body[j]].append((p, -1))
-    return lists
+def naive_pair_owners(pairs, sphere_body, n_bodies, bodies):
+    """For owners of the body runs bodies[t]:bodies[t + 1], by plain loops: each owner's first
+    pair (the first whose sphere i is in its bodies), the crossing pairs (sphere j in another
+    owner's body) in pair order, each owner's first crossing pair, and each body's crossing
+    pairs on its sphere-j side (as pair indices, in pair order)."""
+    owner = {b: t for t in range(len(bodies) - 1) for b in range(bodies[t], bodies[t + 1])}
+    owner_of_pair = [owner[int(sphere_body[i])] for i, _ in pairs]
+    n_owners = len(bodies) - 1
+    first = [next((p for p, t in enumerate(owner_of_pair) if t >= u), len(pairs))
+             for u in range(n_owners)] + [len(pairs)]
+    cross = [p for p, (i, j) in enumerate(pairs) if owner[int(sphere_body[j])] != owner_of_pair[p]]
+    cross_first = [sum(1 for p in cross if owner_of_pair[p] < u) for u in range(n_owners + 1)]
+    cross_of_body = [[p for p in cross if sphere_body[pairs[p][1]] == b] for b in range(n_bodies)]
+    return {"first": first, "cross": cross, "cross_first": cross_first,
+            "cross_of_body": cross_of_body}
 
 
 def naive_remap(old_pairs, old_history, new_pairs):

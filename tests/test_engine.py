@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from dem_core import forces as FL
+from dem_core import neighbours
 from dem_core import walls as W
 from dem_core.state import RigidTemplate, build_state
 from seedcal.errors import InputError
@@ -172,6 +173,37 @@ def test_force_loop_matches_naive_twin_with_a_periodic_axis():
     assert not np.allclose(F, F0)   # the boundary matters in this case
 
 
+@pytest.mark.parametrize("period", [0.0, 0.012])
+def test_force_loop_gives_the_same_bits_for_any_split_between_threads(period):
+    # the pair stage split between 2, 3 and 7 owners (more owners than threads is allowed: each
+    # is one prange iteration) against one owner, the plain loop in pair order: every body must
+    # get the same force, torque, contact count and overlap to the bit, as must the histories
+    rng = np.random.default_rng(13)
+    state = _random_clumps(rng, 60, 0.012)
+    if period:
+        state.body_pos[:, 2] = rng.uniform(-0.3 * period, 1.3 * period, 60)
+        from dem_core.rigid_body import sphere_positions
+        sphere_positions(state)
+    pairs = _all_pairs(state)
+    inter = _interactions(3, rng)
+    walls = W.wall_arrays([W.cylinder((0.006, 0.006, 0), (0, 0, 1), 0.0075, "ABS", omega_about_axis=3.0)],
+                          {"ABS": 2})
+    hist0 = np.ascontiguousarray(rng.normal(0, 2e-5, (pairs.shape[0], 3)))
+    whist0 = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
+    out = []
+    for owners in (1, 2, 3, 7):
+        index = neighbours.pair_owners(pairs, state.sphere_body, state.n_bodies, owners)
+        assert (index.cross.shape[0] > 10) == (owners > 1)
+        hist, whist = hist0.copy(), whist0.copy()
+        F, T, contacts, overlap = FL.compute_forces(state, pairs, hist, walls, whist, inter, 2e-6,
+                                                    pair_index=index, period=period)
+        out.append((F, T, contacts, overlap, hist, whist))
+    assert np.count_nonzero(out[0][3] > 0) > 20
+    for other in out[1:]:
+        for a, b in zip(out[0], other):
+            assert a.tobytes() == b.tobytes()
+
+
 def test_force_loop_newton_third_law_without_walls_and_gravity():
     # internal forces only: total force is zero and total torque about the origin is the sum of
     # the rolling torques (EDEM standard is not equal and opposite); with mu_r = 0 it is zero
@@ -324,8 +356,11 @@ def test_results_identical_for_thread_counts_and_neighbour_skins():
         # few steps: on a loaded machine every 2-thread parallel region waits for a core
         eng.run(1000, observers=[(20, lambda e: seen.append(int(e.contacts.sum())))])
         finals.append((st.body_pos.copy(), st.body_angvel.copy(), eng.rebuilds, sum(seen)))
-        # the per-body slot buffer exists only where the multi-thread path runs, fitted to the pairs
-        assert eng.slot_out.shape[0] == (0 if threads == 1 else 2 * eng.pairs.shape[0])
+        # the pair stage is split between the threads that ran, and only then are there
+        # crossing pairs, each with its row in the buffer
+        assert eng.pair_owners.n_owners == threads
+        assert eng.cross_out.shape[0] == eng.pair_owners.cross.shape[0]
+        assert (eng.cross_out.shape[0] > 0) == (threads > 1)
     assert finals[0][3] > 200                 # many contacts happened, not a free fall
     assert finals[2][2] > finals[0][2] + 5    # the small skin rebuilt the list many more times
     for other in finals[1:]:

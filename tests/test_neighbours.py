@@ -11,7 +11,7 @@ from dem_core import neighbours as nbm
 from dem_core import rigid_body as rb
 from dem_core.shapes import WedgeShape, fit_template
 from dem_core.state import RigidTemplate, build_state
-from naive_neighbours import naive_body_contacts, naive_pairs, naive_remap
+from naive_neighbours import naive_pair_owners, naive_pairs, naive_remap
 from seedcal.errors import InputError
 
 
@@ -176,25 +176,39 @@ def test_output_is_bitwise_identical_across_runs_and_thread_counts():
         numba.set_num_threads(old)
     for a, b in ((one, two), (two, again), (one_s, two_s), (one, one_s)):
         assert a.pairs.tobytes() == b.pairs.tobytes()
-        assert a.body_pair_first.tobytes() == b.body_pair_first.tobytes()
-        assert a.body_pair_slot.tobytes() == b.body_pair_slot.tobytes()
 
 
-def test_body_contact_index_matches_plain_loop():
+@pytest.mark.parametrize("owners", [1, 2, 3, 5])
+def test_pair_owners_match_plain_loop(owners):
     rng = np.random.default_rng(8)
     state = _random_packing(rng, 100, _clump(rng, 8), 0.025)
     nl = nbm.build_neighbour_list(state, 0.0)
-    ref = naive_body_contacts(nl.pairs, state.sphere_body, state.n_bodies)
-    # invert the slots: which (pair, side) each of body b's slots holds, in slot order
-    held = {}
-    for k, (ei, ej) in enumerate(nl.body_pair_slot.tolist()):
-        held[ei] = (k, 1)
-        held[ej] = (k, -1)
-    assert sorted(held) == list(range(2 * nl.pairs.shape[0]))   # every slot used once
-    assert nl.pairs.shape[0] > 50
-    for b in range(state.n_bodies):
-        got = [held[e] for e in range(nl.body_pair_first[b], nl.body_pair_first[b + 1])]
-        assert got == ref[b]
+    po = nbm.pair_owners(nl.pairs, state.sphere_body, state.n_bodies, owners)
+    assert po.n_owners == owners and nl.pairs.shape[0] > 50
+    ref = naive_pair_owners(nl.pairs, state.sphere_body, state.n_bodies, po.bodies)
+    assert po.first.tolist() == ref["first"]
+    assert po.cross.tolist() == ref["cross"]
+    assert po.cross_first.tolist() == ref["cross_first"]
+    got = [[int(po.cross[c]) for c in po.cross_body[po.cross_body_first[b]:po.cross_body_first[b + 1]]]
+           for b in range(state.n_bodies)]
+    assert got == ref["cross_of_body"]
+    # the owners' bodies cover all bodies in order, in shares of the pair sides within one
+    # body's count of the even share
+    assert po.bodies[0] == 0 and po.bodies[-1] == state.n_bodies and np.all(np.diff(po.bodies) >= 0)
+    sides = np.bincount(state.sphere_body[nl.pairs.ravel()], minlength=state.n_bodies)
+    share = np.add.reduceat(sides, po.bodies[:-1]) if owners > 1 else [sides.sum()]
+    assert max(abs(s - sides.sum() / owners) for s in share) <= sides.max() + 1
+    assert (len(po.cross) > 0) == (owners > 1)
+
+
+def test_pair_owners_refuse_bad_input():
+    pairs = np.array([[0, 1]], dtype=np.int32)
+    with pytest.raises(InputError, match="n_owners"):
+        nbm.pair_owners(pairs, np.array([0, 1], dtype=np.int32), 2, 0)
+    with pytest.raises(InputError, match="ordered by body"):
+        nbm.pair_owners(pairs, np.array([1, 0], dtype=np.int32), 2, 2)
+    with pytest.raises(InputError, match="out of range"):
+        nbm.pair_owners(np.array([[0, 5]], dtype=np.int32), np.array([0, 1], dtype=np.int32), 2, 1)
 
 
 def test_rebuild_criterion_is_half_skin_and_list_stays_complete():
