@@ -161,6 +161,7 @@ def filled_engine(cfg_sets):
     from dataclasses import replace
     from dem_core import simulate as S
     from dem_core.filling import insert_bodies, particle_templates
+    from dem_core.neighbours import space_order
     from dem_core.presets import load_config
     cfg = load_config("quick", sets=cfg_sets)
     drum = cfg.drum()
@@ -183,6 +184,7 @@ def filled_engine(cfg_sets):
     t0 = time.perf_counter()
     eng.walls.omega[...] = 0.0
     eng.run(int(round(cfg["time.fill_s"] / dt)))
+    eng.renumber(space_order(eng.state))   # as dem_core.simulate numbers the settled bed
     spin = int(round(cfg["time.spin_up_s"] / dt))
     every = max(1, int(round(1e-3 / dt)))
     for k in range(0, spin, every):   # the ramp of dem_core.simulate: updated every ~1 ms

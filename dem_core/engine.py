@@ -51,6 +51,11 @@ drum's cylinder; no end caps). L must exceed 2 (2 r_max + skin); a body longer t
 touch its own image, a contact that is ignored (a rigid body cannot push itself). Momentum
 is conserved across the boundary (tests/test_periodic.py).
 
+Numbering: ``engine.renumber(order)`` numbers the bodies anew in place (contact histories
+kept); `dem_core.simulate` numbers the settled bed in space (`dem_core.neighbours.space_order`,
+LIGGGHTS's atom sort), so neighbours are near in memory and the threads' shares of bodies are
+slabs that few pairs cross.
+
 Observers: ``engine.run(steps, observers=[(every, fn)])`` calls ``fn(engine)`` every `every`
 steps (and never inside a chunk); an observer that returns True stops the run after that step.
 """
@@ -366,6 +371,50 @@ class Engine:
             poisson_ratio=inter.poisson[mat_s],
             m_eff=m_eff, r_eff=float(st.sphere_radius.max()), e_eff=e_max,
             speed=self.config.impact_speed_m_s, safety=self.config.safety)
+
+    # ---- numbering
+    def renumber(self, order):
+        """Number the bodies anew, in place: body k becomes old body ``order[k]`` (a
+        permutation, e.g. `dem_core.neighbours.space_order` of the state), in `state` and in
+        every per-body and per-sphere array here; each contact keeps its tangential history.
+        The physics is unchanged, but the forces are then summed in the new order, so later
+        results differ from the old numbering's in the last bits."""
+        st = self.state
+        nb, ns = st.n_bodies, st.n_spheres
+        order = np.asarray(order)
+        if (order.shape != (nb,) or not np.issubdtype(order.dtype, np.integer)
+                or not np.array_equal(np.sort(order), np.arange(nb))):
+            raise InputError(f"order: expected a permutation of the {nb} body indices")
+        counts = np.diff(st.body_first)[order]
+        first = np.zeros(nb + 1, dtype=st.body_first.dtype)
+        np.cumsum(counts, out=first[1:])
+        # new sphere s is old sphere sphere_order[s]: each body's spheres move as a block
+        sphere_order = np.repeat(st.body_first[order] - first[:-1], counts) + np.arange(ns)
+        for name in ("body_pos", "body_vel", "body_quat", "body_angvel", "body_mass",
+                     "body_inertia", "body_material", "body_bound"):
+            a = getattr(st, name)
+            a[...] = a[order]
+        for name in ("sphere_local", "sphere_radius", "sphere_pos"):
+            a = getattr(st, name)
+            a[...] = a[sphere_order]
+        st.body_first[...] = first
+        st.sphere_body[...] = np.repeat(np.arange(nb, dtype=st.sphere_body.dtype), counts)
+        for a in (self.force, self.torque, self.contacts, self.overlap):
+            a[...] = a[order]
+        self.wall_history = np.ascontiguousarray(self.wall_history[sphere_order])
+        # the listed pairs under the new sphere ids, as sorted keys, with their histories: the
+        # rebuild carries them over to the new list. A pair whose two spheres swap sides (i < j
+        # in the new ids) has its spring reversed: it is the displacement of i against j
+        new_id = np.empty(ns, dtype=np.int64)
+        new_id[sphere_order] = np.arange(ns)
+        ij = new_id[self.pairs]
+        swapped = ij[:, 0] > ij[:, 1]
+        lo, hi = ij.min(axis=1), ij.max(axis=1)
+        keys = np.lexsort((hi, lo))
+        self.pairs = np.ascontiguousarray(np.stack([lo[keys], hi[keys]], axis=1), dtype=np.int32)
+        self.pair_history = np.ascontiguousarray(
+            np.where(swapped[:, None], -self.pair_history, self.pair_history)[keys])
+        self._rebuild()
 
     # ---- neighbour list
     def _rebuild(self):

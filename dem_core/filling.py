@@ -25,7 +25,8 @@ candidates):
    body are exhausted the fill is refused with an error naming ``particles.count`` /
    ``drum.fill_ratio`` and how many bodies fitted.
 4. Settling: the bodies fall under gravity with the drum at rest for ``time.fill_s`` seconds
-   (`dem_core.engine.Engine`, run by `dem_core.simulate`).
+   (`dem_core.engine.Engine`, run by `dem_core.simulate`); the settled bodies are then numbered
+   in space (`dem_core.neighbours.space_order`, `Engine.renumber`), for the force loop's speed.
 4b. Reaching the fill ratio (``count="auto"`` only): a bed settles at its own packing fraction,
    not the assumed one (4-sphere seeds: 0.41 against the default 0.50, i.e. a fill of 0.36 for a
    target of 0.30). So `FILL_OVERFILL` more bodies than the assumed packing fraction needs are

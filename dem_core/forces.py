@@ -199,22 +199,24 @@ def _forces(dt, kick_h, gx, gy, gz, period,
     how many spheres lie farther than sqrt(lim) from ``ref_pos`` (> 0: rebuild); else 0."""
     nb = body_pos.shape[0]
     # ---- 1a. crossing pairs (sphere j in a later owner's body): computed first, results kept
-    for c in prange(cross.shape[0]):
-        touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
-            cross[c], dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-            sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
-            e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
-        if touch:   # else pair_overlap says so, and the row is not read
-            cross_out[c, 0] = fx
-            cross_out[c, 1] = fy
-            cross_out[c, 2] = fz
-            cross_out[c, 3] = rel
-            cross_out[c, 4] = tix
-            cross_out[c, 5] = tiy
-            cross_out[c, 6] = tiz
-            cross_out[c, 8] = tjx
-            cross_out[c, 9] = tjy
-            cross_out[c, 10] = tjz
+    # (none on one thread: no parallel region then)
+    if cross.shape[0] > 0:
+        for c in prange(cross.shape[0]):
+            touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
+                cross[c], dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
+                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+                e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
+            if touch:   # else pair_overlap says so, and the row is not read
+                cross_out[c, 0] = fx
+                cross_out[c, 1] = fy
+                cross_out[c, 2] = fz
+                cross_out[c, 3] = rel
+                cross_out[c, 4] = tix
+                cross_out[c, 5] = tiy
+                cross_out[c, 6] = tiz
+                cross_out[c, 8] = tjx
+                cross_out[c, 9] = tjy
+                cross_out[c, 10] = tjz
     # ---- 1b. each owner sums its bodies, every body in increasing pair order: first its
     # crossing pairs on the j side (all earlier than the owner's own pairs), then the owner's
     # run of pairs (a pair's two bodies are then both its own, or it is crossing and only its i

@@ -104,6 +104,7 @@ from dem_core.state import State
 from seedcal.errors import InputError
 
 __all__ = ["NeighbourList", "build_neighbour_list", "remap_history", "pair_owners", "PairOwners",
+           "space_order",
            "check_period", "MAX_CELLS_PER_BODY"]
 
 # Cells per body at most: beyond this the grid would be mostly empty cells (memory and the
@@ -747,3 +748,27 @@ def pair_owners(pairs, sphere_body, n_bodies, n_owners=1) -> PairOwners:
     if n_owners < 1:
         raise InputError(f"n_owners: must be >= 1, got {n_owners}")
     return PairOwners(*_pair_owners(pairs, sphere_body, int(n_bodies), n_owners))
+
+
+def space_order(state, cell=None) -> np.ndarray:
+    """The bodies in the order of a walk through a grid of cells of edge `cell` [m] (default:
+    the largest bounding diameter): x fastest, then y, then z (the drum's axis) slowest.
+
+    As LIGGGHTS's atom sort: numbered this way (`dem_core.engine.Engine.renumber`), bodies
+    close in space are close in memory, so the force loop reads cached rows, and the threads'
+    runs of bodies (`pair_owners`) are slabs across the axis that few pairs cross. Ties keep
+    their order, so the result is deterministic.
+    """
+    if not isinstance(state, State):
+        raise InputError("state: expected a dem_core.state.State")
+    if state.n_bodies == 0:
+        return np.zeros(0, dtype=np.int64)
+    edge = 2.0 * float(state.body_bound.max()) if cell is None else float(cell)
+    if not np.isfinite(edge) or edge <= 0:
+        raise InputError(f"cell: must be a length > 0 [m], got {cell!r}")
+    pos = state.body_pos
+    if not np.isfinite(pos).all():
+        raise InputError(f"body {int(np.argmax(~np.isfinite(pos).all(axis=1)))}: position is not finite")
+    c = np.floor((pos - pos.min(axis=0)) / edge).astype(np.int64)
+    return np.lexsort((c[:, 0], c[:, 1], c[:, 2]))
+

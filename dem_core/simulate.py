@@ -6,8 +6,9 @@ name. Phases, all in one `dem_core.engine.Engine` (drum convention of `dem_core.
 gravity along -y, the drum turning about +z):
 
 1. Fill (`dem_core.filling`): particles inserted at random without overlap, settling for
-   ``time.fill_s`` with the drum at rest; the settled bed is measured (count, fill ratio, bulk
-   density, packing fraction: `BedReport`).
+   ``time.fill_s`` with the drum at rest, its bodies then numbered in space (for speed: the
+   physics is unchanged); the settled bed is measured (count, fill ratio, bulk density, packing
+   fraction: `BedReport`).
 2. Spin-up: the walls' angular velocity ramps linearly from 0 to the drum's over
    ``time.spin_up_s`` (updated every millisecond of simulated time).
 3. Turning: ``time.duration_s`` in all, spin-up included (every phase is a whole number of
@@ -527,6 +528,7 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
     from dem_core import angle_series as AS
     from dem_core.angle import dynamic_angle
     from dem_core.filling import FILL_OVERFILL, ParticleSet, measure_bed, select_bodies, trim_to_fill
+    from dem_core.neighbours import space_order
     from seedcal.provenance import stamp
 
     t_start = time.perf_counter()
@@ -659,11 +661,16 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
             if user_progress:
                 user_progress(eng.time_s - fill_steps * dt, eng.time_s, total_steps * dt)
         engine.run(fill_steps - resettle_steps, observers=[(base, fill_obs)])
+        # the settled bed numbered in space (LIGGGHTS's atom sort; springs kept): neighbours are
+        # near in memory, and the threads' shares of bodies are slabs that few pairs cross
+        from dataclasses import replace as _replace
+        order = space_order(engine.state)
+        engine.renumber(order)
+        particles = _replace(particles, body_template=particles.body_template[order])
         trim_note = None
         if trim:
             keep, f0, f1 = trim_to_fill(engine.state, drum, filling.fill_ratio, direction=drum.direction)
             if not keep.all():
-                from dataclasses import replace as _replace
                 step = engine.step
                 run["sphere_steps_before_trim"] = engine.state.n_spheres * step
                 state = select_bodies(engine.state, keep)

@@ -332,6 +332,55 @@ def test_block_on_incline_sticks_below_atan_mu_and_slides_above(below):
         assert (st.body_vel[0, 0] - v0) / T == pytest.approx(a_ref, rel=0.02)
 
 
+def test_renumbering_keeps_the_bodies_their_springs_and_their_forces():
+    # a heap of 2-sphere clumps falling into a cup, renumbered by a random
+    # permutation: every body array moves with its body, every contact keeps its spring (the
+    # same displacement, reversed where the pair's spheres swap sides), and
+    # the forces are the old ones to round-off (only the order of the sums changed)
+    from dem_core.mass_properties import rigid_template
+    r = 1e-3
+    tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, r]), 489.0)
+    rng = np.random.default_rng(4)
+    grid = np.array([[x, y, z] for x in range(4) for y in range(4) for z in range(3)], float)
+    pos = grid * 3.3 * r + rng.uniform(-0.04 * r, 0.04 * r, grid.shape) + [0, 0, 1.7 * r]
+    vel = rng.normal(0, 0.05, pos.shape) + [0, 0, -0.3]
+    st = build_state(tpl, pos, velocities=vel, materials=0)
+    cup = [W.plane((0, 0, 0), (0, 0, 1), "304"), W.cylinder((0.005, 0.005, 0), (0, 0, 1), 0.0085, "304")]
+    eng = Engine(st, TABLE.scale_shear_modulus(value=1e6), cup, EngineConfig(threads=1, dt_s=2e-6))
+    eng.run(16000)
+    # forces from these springs (a force call moves them on by a step: put them back after)
+    hist, whist = eng.pair_history.copy(), eng.wall_history.copy()
+    eng._compute_forces()
+    force, torque = eng.force.copy(), eng.torque.copy()
+    eng.pair_history[...], eng.wall_history[...] = hist, whist
+    before = {k: v.copy() for k, v in st.arrays().items()}
+    springs = {(int(i), int(j)): h.copy() for (i, j), h in zip(eng.pairs, eng.pair_history) if h.any()}
+    assert len(springs) > 15 and np.count_nonzero(whist) > 10
+    order = rng.permutation(st.n_bodies)
+    eng.renumber(order)
+    for name in ("body_pos", "body_vel", "body_quat", "body_angvel", "body_mass", "body_inertia"):
+        assert np.array_equal(getattr(st, name), before[name][order])
+    old_sphere = np.concatenate([np.arange(before["body_first"][b], before["body_first"][b + 1]) for b in order])
+    for name in ("sphere_pos", "sphere_local", "sphere_radius"):
+        assert np.array_equal(getattr(st, name), before[name][old_sphere])
+    assert np.array_equal(st.sphere_body, np.repeat(np.arange(st.n_bodies), 2))
+    assert np.array_equal(eng.wall_history, whist[old_sphere])
+    kept = {}
+    for (i, j), h in zip(eng.pairs, eng.pair_history):
+        a, b = int(old_sphere[i]), int(old_sphere[j])
+        if (min(a, b), max(a, b)) in springs:   # the spring of i against j: reversed if swapped
+            kept[(min(a, b), max(a, b))] = h if a < b else -h
+    assert kept.keys() == springs.keys()
+    assert all(np.array_equal(kept[k], springs[k]) for k in springs)
+    assert any(old_sphere[i] > old_sphere[j] for i, j in eng.pairs)   # some pairs swapped
+    eng._compute_forces()
+    scale = np.abs(force).max()
+    np.testing.assert_allclose(eng.force, force[order], rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(eng.torque, torque[order], rtol=0, atol=1e-12 * np.abs(torque).max())
+    with pytest.raises(InputError, match="permutation"):
+        eng.renumber(np.zeros(st.n_bodies, dtype=int))
+
+
 def test_results_identical_for_thread_counts_and_neighbour_skins():
     # a falling heap of 2-sphere clumps on a plate: 1 vs 2 threads, and a small skin (many
     # list rebuilds, histories carried by sorted keys) vs a large one must give the same bits:

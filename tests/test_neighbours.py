@@ -211,6 +211,21 @@ def test_pair_owners_refuse_bad_input():
         nbm.pair_owners(np.array([[0, 5]], dtype=np.int32), np.array([0, 1], dtype=np.int32), 2, 1)
 
 
+def test_space_order_walks_the_cells_x_fastest_then_y_then_z():
+    rng = np.random.default_rng(9)
+    state = _random_packing(rng, 120, _clump(rng, 4), 0.03)
+    order = nbm.space_order(state, cell=0.006)
+    assert np.array_equal(np.sort(order), np.arange(state.n_bodies))
+    c = np.floor((state.body_pos - state.body_pos.min(axis=0)) / 0.006).astype(int)[order]
+    key = (c[:, 2] * 1000 + c[:, 1]) * 1000 + c[:, 0]
+    assert np.all(np.diff(key) >= 0) and len(np.unique(c[:, 2])) > 2
+    # ties keep their order: within a cell, ascending body index
+    same = np.diff(key) == 0
+    assert same.any() and np.all(np.diff(order)[same] > 0)
+    with pytest.raises(InputError, match="cell"):
+        nbm.space_order(state, cell=0.0)
+
+
 def test_rebuild_criterion_is_half_skin_and_list_stays_complete():
     rng = np.random.default_rng(9)
     state = _random_packing(rng, 150, _clump(rng, 8), 0.03)
