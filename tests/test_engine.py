@@ -143,23 +143,31 @@ def test_force_loop_matches_naive_twin():
     np.testing.assert_allclose(whist, wh_ref, rtol=0, atol=1e-18)
 
 
-def test_force_loop_matches_naive_twin_with_a_periodic_axis():
-    # the same random clumps in a box whose z is periodic (period 12 mm, positions spread over
-    # -0.3..1.3 periods, so many pairs meet across the boundary): the kernel against the twin
-    # that picks the nearest image explicitly; and every pair the kernel loads is one the
-    # non-periodic kernel does not see, or sees with the same force
-    rng = np.random.default_rng(12)
-    L = 0.012
-    state = _random_clumps(rng, 40, 0.012)
-    state.body_pos[:, 2] = rng.uniform(-0.3 * L, 1.3 * L, 40)
+def _clumps_in_a_turning_cylinder(rng, n, period=0.0):
+    """n random clumps in a turning cylinder, spread over -0.3..1.3 periods in z when `period`
+    > 0, with every pair listed and a random spring on every pair and wall contact:
+    (state, pairs, interactions, walls, pair history, wall history)."""
     from dem_core.rigid_body import sphere_positions
-    sphere_positions(state)
+    state = _random_clumps(rng, n, 0.012)
+    if period:
+        state.body_pos[:, 2] = rng.uniform(-0.3 * period, 1.3 * period, n)
+        sphere_positions(state)
     pairs = _all_pairs(state)
     inter = _interactions(3, rng)
     walls = W.wall_arrays([W.cylinder((0.006, 0.006, 0), (0, 0, 1), 0.0075, "ABS", omega_about_axis=3.0)],
                           {"ABS": 2})
     hist = np.ascontiguousarray(rng.normal(0, 2e-5, (pairs.shape[0], 3)))
     whist = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
+    return state, pairs, inter, walls, hist, whist
+
+
+def test_force_loop_matches_naive_twin_with_a_periodic_axis():
+    # the same random clumps in a box whose z is periodic (period 12 mm, positions spread over
+    # -0.3..1.3 periods, so many pairs meet across the boundary): the kernel against the twin
+    # that picks the nearest image explicitly; and every pair the kernel loads is one the
+    # non-periodic kernel does not see, or sees with the same force
+    L = 0.012
+    state, pairs, inter, walls, hist, whist = _clumps_in_a_turning_cylinder(np.random.default_rng(12), 40, L)
     dt, g = 2e-6, (0.0, -3.0, -9.81)
     F_ref, T_ref, h_ref, wh_ref = _naive_forces(state, pairs, hist, walls, whist, inter, dt, g, period=L)
     F0, _, _, overlap0 = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g)
@@ -178,18 +186,7 @@ def test_force_loop_gives_the_same_bits_for_any_split_between_threads(period):
     # the pair stage split between 2, 3 and 7 owners (more owners than threads is allowed: each
     # is one prange iteration) against one owner, the plain loop in pair order: every body must
     # get the same force, torque, contact count and overlap to the bit, as must the histories
-    rng = np.random.default_rng(13)
-    state = _random_clumps(rng, 60, 0.012)
-    if period:
-        state.body_pos[:, 2] = rng.uniform(-0.3 * period, 1.3 * period, 60)
-        from dem_core.rigid_body import sphere_positions
-        sphere_positions(state)
-    pairs = _all_pairs(state)
-    inter = _interactions(3, rng)
-    walls = W.wall_arrays([W.cylinder((0.006, 0.006, 0), (0, 0, 1), 0.0075, "ABS", omega_about_axis=3.0)],
-                          {"ABS": 2})
-    hist0 = np.ascontiguousarray(rng.normal(0, 2e-5, (pairs.shape[0], 3)))
-    whist0 = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
+    state, pairs, inter, walls, hist0, whist0 = _clumps_in_a_turning_cylinder(np.random.default_rng(13), 60, period)
     out = []
     for owners in (1, 2, 3, 7):
         index = neighbours.pair_owners(pairs, state.sphere_body, state.n_bodies, owners)
@@ -332,17 +329,23 @@ def test_block_on_incline_sticks_below_atan_mu_and_slides_above(below):
         assert (st.body_vel[0, 0] - v0) / T == pytest.approx(a_ref, rel=0.02)
 
 
+def _clump_grid(rng):
+    """A 4 x 4 x 3 grid of 2-sphere clumps (spheres of r = 1 mm) just above z = 0, jittered:
+    (template, centres (48, 3) [m], r)."""
+    from dem_core.mass_properties import rigid_template
+    r = 1e-3
+    tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, r]), 489.0)
+    grid = np.array([[x, y, z] for x in range(4) for y in range(4) for z in range(3)], float)
+    return tpl, grid * 3.3 * r + rng.uniform(-0.04 * r, 0.04 * r, grid.shape) + [0, 0, 1.7 * r], r
+
+
 def test_renumbering_keeps_the_bodies_their_springs_and_their_forces():
     # a heap of 2-sphere clumps falling into a cup, renumbered by a random
     # permutation: every body array moves with its body, every contact keeps its spring (the
     # same displacement, reversed where the pair's spheres swap sides), and
     # the forces are the old ones to round-off (only the order of the sums changed)
-    from dem_core.mass_properties import rigid_template
-    r = 1e-3
-    tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, r]), 489.0)
     rng = np.random.default_rng(4)
-    grid = np.array([[x, y, z] for x in range(4) for y in range(4) for z in range(3)], float)
-    pos = grid * 3.3 * r + rng.uniform(-0.04 * r, 0.04 * r, grid.shape) + [0, 0, 1.7 * r]
+    tpl, pos, r = _clump_grid(rng)
     vel = rng.normal(0, 0.05, pos.shape) + [0, 0, -0.3]
     st = build_state(tpl, pos, velocities=vel, materials=0)
     cup = [W.plane((0, 0, 0), (0, 0, 1), "304"), W.cylinder((0.005, 0.005, 0), (0, 0, 1), 0.0085, "304")]
@@ -385,12 +388,8 @@ def test_results_identical_for_thread_counts_and_neighbour_skins():
     # a falling heap of 2-sphere clumps on a plate: 1 vs 2 threads, and a small skin (many
     # list rebuilds, histories carried by sorted keys) vs a large one must give the same bits:
     # each body sums its touching contacts in pair order, and non-touching pairs add nothing.
-    from dem_core.mass_properties import rigid_template
-    r = 1e-3
-    tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, r]), 489.0)
     rng = np.random.default_rng(3)
-    grid = np.array([[x, y, z] for x in range(4) for y in range(4) for z in range(3)], float)
-    pos = grid * 3.3 * r + rng.uniform(-0.04 * r, 0.04 * r, grid.shape) + [0, 0, 1.7 * r]
+    tpl, pos, r = _clump_grid(rng)
     q = rng.normal(size=(len(pos), 4))
     q /= np.linalg.norm(q, axis=1)[:, None]
     table = TABLE.scale_shear_modulus(value=1e6)
