@@ -377,8 +377,10 @@ class Engine:
         """Number the bodies anew, in place: body k becomes old body ``order[k]`` (a
         permutation, e.g. `dem_core.neighbours.space_order` of the state), in `state` and in
         every per-body and per-sphere array here; each contact keeps its tangential history.
-        The physics is unchanged, but the forces are then summed in the new order, so later
-        results differ from the old numbering's in the last bits."""
+        The physics is unchanged, but the forces are then summed in the new order: later
+        results differ from the old numbering's in the last bits at first, and a chaotic bed
+        then goes its own way (a slipping drum bed's angle by about 1 deg, as between
+        packings: docs/liggghts-comparison.md)."""
         st = self.state
         nb, ns = st.n_bodies, st.n_spheres
         order = np.asarray(order)

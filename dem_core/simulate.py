@@ -7,7 +7,7 @@ gravity along -y, the drum turning about +z):
 
 1. Fill (`dem_core.filling`): particles inserted at random without overlap, settling for
    ``time.fill_s`` with the drum at rest, its bodies then numbered in space (for speed: the
-   physics is unchanged); the settled bed is measured (count, fill ratio, bulk density, packing
+   physics is unchanged, the sums' round-off not); the settled bed is measured (count, fill ratio, bulk density, packing
    fraction: `BedReport`).
 2. Spin-up: the walls' angular velocity ramps linearly from 0 to the drum's over
    ``time.spin_up_s`` (updated every millisecond of simulated time).
