@@ -45,6 +45,11 @@ CYLINDER = 1
 DISC = 2
 _KIND_NAMES = {PLANE: "plane", CYLINDER: "cylinder", DISC: "disc"}
 
+# relative margins of `_wall_contact`'s early rejections: a sphere is rejected only when it is
+# clearly out of contact, so every sphere the exact test would touch still reaches it
+_REJECT_BELOW = 1.0 - 1e-9
+_REJECT_ABOVE = 1.0 + 1e-9
+
 
 @dataclass(frozen=True)
 class Wall:
@@ -202,13 +207,23 @@ def _wall_contact(kind, px, py, pz, nx, ny, nz, radius, vx, vy, vz, ox, oy, oz, 
         qx = dx - d * nx
         qy = dy - d * ny
         qz = dz - d * nz
-        rho = np.sqrt(qx * qx + qy * qy + qz * qz)
+        q2 = qx * qx + qy * qy + qz * qz
+        # most spheres are clearly inside (rho < radius - r): no square root, no division for
+        # them (the margin dwarfs rounding, so the exact test below decides every sphere near it)
+        inner = radius - r
+        if inner > 0.0 and q2 < _REJECT_BELOW * inner * inner:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        rho = np.sqrt(q2)
         if rho > MIN_NORMAL_LENGTH:
             delta = r + rho - radius
             ux = -qx / rho
             uy = -qy / rho
             uz = -qz / rho
     else:  # DISC: the face when the centre projects inside the circle, else the rim
+        # both need |d| < r (the rim point lies in the disc's plane): a sphere clearly farther
+        # from the plane is rejected before the square roots (margin as for the cylinder)
+        if abs(d) > _REJECT_ABOVE * r:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         qx = dx - d * nx
         qy = dy - d * ny
         qz = dz - d * nz

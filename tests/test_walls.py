@@ -140,6 +140,31 @@ def test_kernel_matches_naive_twin_on_random_spheres():
     assert touching > 100  # the comparison covered contacts of every kind, not only misses
 
 
+def test_early_rejection_keeps_every_touching_sphere():
+    # _wall_contact rejects a sphere clearly inside a cylinder (rho < R - r) or clearly off a
+    # disc's plane (|d| > r) before its square roots, with a relative margin of 1e-9: spheres
+    # that touch by 1e-12 of a radius, just inside that margin, must still touch, with the
+    # naive twin's overlap; spheres just out of reach must not
+    r = 2e-3
+    cyl = W.cylinder((0, 0, 0), (0, 1, 0), 75e-3, "304", omega_about_axis=1.0)
+    cap = W.disc((0, 0, 0), (0, 1, 0), 10e-3, "ABS")
+    phi = math.radians(40)
+    for gap in (1e-12, 1e-10, 1e-6, -1e-12, -1e-10, -1e-6):   # overlap / r
+        rho = 75e-3 - r + gap * r
+        cases = [(cyl, (rho * math.cos(phi), 0.03, rho * math.sin(phi))),
+                 (cap, (3e-3, r - gap * r, 4e-3)),                          # face, above
+                 (W.disc((0, 0, 0), (0, -1, 0), 10e-3, "ABS"), (3e-3, -(r - gap * r), 4e-3)),
+                 (cap, (10e-3 + 0.6 * (r - gap * r), 0.8 * (r - gap * r), 0.0))]   # rim
+        for wall, x in cases:
+            ref = _naive_contact(wall, x, r)
+            delta = _one(wall, x, r)[0]
+            if gap > 0:
+                assert ref is not None and delta > 0, (wall.kind_name, gap)
+                assert delta == pytest.approx(ref[0], rel=1e-6, abs=1e-16), (wall.kind_name, gap)
+            else:
+                assert delta == 0.0, (wall.kind_name, gap)
+
+
 def test_tilting_plane_rotates_geometry():
     # plate z = 0 tilting about the x axis at 0.1 rad/s for 1 s in 1000 steps: the normal turns
     # to (0, -sin 0.1, cos 0.1) (right-handed rotation of +z about +x)
