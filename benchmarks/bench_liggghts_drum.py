@@ -431,6 +431,10 @@ def _parser():
     ap.add_argument("--combine", nargs="+", metavar="OUTPUT[::CODE]",
                     help="print the packing summary over the seeds of saved outputs of the same --angle "
                          "comparison (nothing is run)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                    help="a configuration setting for both codes on top of the case (repeatable, as "
+                         "seedcal simulate --set): e.g. pairs.seed-304.static_friction=0.8 for a bed that "
+                         "the wall drags along instead of letting it slip")
     ap.add_argument("--_seedcal", help=argparse.SUPPRESS)
     return ap
 
@@ -453,7 +457,7 @@ def main(argv=None):
           f"{'sphere-steps/s':>14s} {'seedcal/LIGGGHTS':>16s}")
     summary = []
     for name in ([] if args.no_speed else args.cases):
-        cfg = case_config(name, args.fill_s, args.spin_up_s)
+        cfg = case_config(name, args.fill_s, args.spin_up_s, extra=args.sets)
         lig = {}
         for r in args.ranks:
             res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction,
@@ -491,7 +495,7 @@ def main(argv=None):
         for name in args.angle_cases:
             per_seed = []
             for seed in args.angle_seeds:
-                cfg = case_config(name, args.fill_s, args.spin_up_s, extra=[f"run.seed={seed}"])
+                cfg = case_config(name, args.fill_s, args.spin_up_s, extra=[*args.sets, f"run.seed={seed}"])
                 a = angles(cfg, args.angle_s, max(args.ranks), args.settle_s, args.wave_fraction, args.angle_codes,
                            bed=args.angle_bed, segments=args.segments)
                 per_seed.append(a)
