@@ -30,12 +30,17 @@ analyse_frames on its dumps), steady mean and regime printed side by side. ``--a
 runs several packings (``run.seed``) and prints each code's mean over packings with its
 standard error; ``--angle-bed seedcal`` (spheres) starts LIGGGHTS from seedcal's own initial
 bed, so that each packing gives a paired difference (fills otherwise differ: seedcal inserts
-the whole count at once, LIGGGHTS in waves).
+the whole count at once, LIGGGHTS in waves). ``--set NAME=VALUE`` changes a setting for both
+codes (the export writes it into LIGGGHTS's deck), e.g. a seed-wall static and rolling friction
+that drag the bed along so that it flows instead of slipping: a slipping bed's angle moves with
+round-off by about as much as between packings, a flowing bed's steady mean much less.
 
 Usage::
 
     .venv/bin/python benchmarks/bench_liggghts_drum.py                         # all cases
     .venv/bin/python benchmarks/bench_liggghts_drum.py --cases a --steps 500 --angle
+    .venv/bin/python benchmarks/bench_liggghts_drum.py --no-speed --angle --angle-bed seedcal \
+        --set pairs.seed-304.static_friction=0.8 --set pairs.seed-304.rolling_friction=0.2  # a flowing bed
 
 One rank / one thread is also timed in CPU seconds (LIGGGHTS: utime + stime of its process,
 read from /proc when the timed run starts and ends; seedcal: `time.process_time`), which a
@@ -328,7 +333,7 @@ def packing_summary(name, per_seed, paired=False):
 # the settings that make two angle runs the same comparison (all but which seeds and codes ran):
 # those of both codes, and those of LIGGGHTS alone (its fill, ranks and wall mesh), which must
 # agree only between the files whose LIGGGHTS rows are combined
-BOTH_CODES = ("angle_s", "fill_s", "spin_up_s", "angle_bed")
+BOTH_CODES = ("angle_s", "fill_s", "spin_up_s", "angle_bed", "sets")
 LIGGGHTS_ONLY = ("settle_s", "wave_fraction", "ranks", "segments")
 SAME_COMPARISON = BOTH_CODES + LIGGGHTS_ONLY
 _PACKING_LINE = re.compile(r"^(\S+)\s+(seedcal|liggghts)\s+seed (\d+)\s+steady mean\s+(-?[\d.]+) deg")

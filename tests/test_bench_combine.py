@@ -62,3 +62,16 @@ def test_combine_takes_one_code_per_file_and_compares_liggghts_settings_only_whe
     assert mixed.returncode != 0 and "segments" in mixed.stderr
     bad = _combine(f"{PAIRED}::yade")
     assert bad.returncode != 0 and "after '::'" in bad.stderr
+
+
+FLOWING = ROOT / "benchmarks" / "results" / "liggghts_drum_angle_a_flowing_seedcal_1_6.txt"
+
+
+def test_combine_refuses_runs_of_other_settings_given_by_set():
+    # the flowing variant (--set of the seed-wall friction) is another comparison: its seedcal rows
+    # must not be paired with LIGGGHTS's rows of the study's wall friction
+    mixed = _combine(f"{FLOWING}::seedcal", f"{PAIRED}::liggghts")
+    assert mixed.returncode != 0 and "sets" in mixed.stderr and "static_friction=0.8" in mixed.stderr
+    alone = _combine(FLOWING)
+    assert alone.returncode == 0, alone.stderr
+    assert "sets=['pairs.seed-304.static_friction=0.8', 'pairs.seed-304.rolling_friction=0.2']" in alone.stdout
