@@ -93,6 +93,12 @@ def case_config(name, fill_s, spin_up_s, extra=(), count=None):
     return load_config("quick", sets=sets + [f"particles.count={int(count)}"])
 
 
+def config_sets(cfg):
+    """A resolved configuration as ``--set`` strings (its texts left out), to rebuild it with
+    `load_config` in another process or with more settings on top."""
+    return [f"{k}={json.dumps(v)}" for k, v in cfg.values.items() if k not in ("description", "simplifies")]
+
+
 # ---------------------------------------------------------------------------------------------
 # LIGGGHTS
 def _mpi(ranks):
@@ -256,7 +262,7 @@ def profile(eng, steps, threads, calls=20):
 
 
 def run_seedcal(cfg, steps, layer, threads=(1, 2), timeout=3600):
-    sets = [f"{k}={json.dumps(v)}" for k, v in cfg.values.items() if k not in ("description", "simplifies")]
+    sets = config_sets(cfg)
     env = dict(os.environ, NUMBA_THREADING_LAYER=layer)
     cmd = [sys.executable, os.path.abspath(__file__), "--_seedcal", json.dumps({"sets": sets, "steps": steps,
                                                                                 "threads": list(threads)})]
@@ -276,9 +282,7 @@ def angles(cfg, angle_s, ranks, settle_s=0.3, wave_fraction=0.12, codes=("seedca
     from dem_core.dumps import read_liggghts
     from dem_core.presets import load_config
     from dem_core.simulate import simulate_drum
-    c = load_config("quick", sets=[f"{k}={json.dumps(v)}" for k, v in cfg.values.items()
-                                   if k not in ("description", "simplifies")]
-                    + [f"time.duration_s={angle_s}", "angle.frame_every_s=0.05"])
+    c = load_config("quick", sets=config_sets(cfg) + [f"time.duration_s={angle_s}", "angle.frame_every_s=0.05"])
     out = {}
     if "seedcal" in codes:
         t0 = time.perf_counter()

@@ -21,14 +21,13 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import os
 import sys
 import time
 from dataclasses import replace
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bench_liggghts_drum import CASES, case_config, filled_engine  # noqa: E402
+from bench_liggghts_drum import CASES, case_config, config_sets, filled_engine  # noqa: E402
 from machine_info import describe  # noqa: E402
 
 
@@ -82,9 +81,7 @@ def main(argv=None):
           f"{'sphere-steps/s':>14s} {'vs default':>10s} {'rebuilds':>8s} {'pairs':>8s} {'rebuild [us]':>12s}")
     for name in args.cases:
         cfg = case_config(name, args.fill_s, args.spin_up_s)
-        sets = [f"{k}={json.dumps(v)}" for k, v in cfg.values.items()
-                if k not in ("description", "simplifies")]
-        eng, _, fill_s = filled_engine(sets)
+        eng, _, fill_s = filled_engine(config_sets(cfg))
         # the baseline: the engine's defaults for this case (skin and search)
         base = eng.skin_m / float(eng.state.sphere_radius.min())
         search = eng.neighbour_search

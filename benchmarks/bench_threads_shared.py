@@ -19,7 +19,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pickle
 import statistics
@@ -77,8 +76,7 @@ def main(argv=None):
     print("command:", " ".join([os.path.relpath(sys.executable)] + sys.argv))
     print("machine:", describe())
     cfg = B.case_config(args.case, args.fill_s, args.spin_up_s)
-    sets = [f"{k}={json.dumps(v)}" for k, v in cfg.values.items() if k not in ("description", "simplifies")]
-    eng, _, fill_s = B.filled_engine(sets)
+    eng, _, fill_s = B.filled_engine(B.config_sets(cfg))
     print(f"case {args.case}: {eng.state.n_spheres} spheres, {eng.state.n_bodies} bodies, filled in {fill_s:.0f} s; "
           f"us per step over {args.steps} steps")
     with tempfile.TemporaryDirectory() as tmp:
@@ -86,7 +84,7 @@ def main(argv=None):
         with open(path, "wb") as f:
             pickle.dump(eng, f)
         for busy in args.busy:
-            procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(busy)]
+            hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(busy)]
             try:
                 got = {("1 thread", "default"): [], **{("2 threads", p): [] for p in POLICIES}}
                 for r in range(args.repeats):
@@ -96,8 +94,8 @@ def main(argv=None):
                     print(f"busy {busy} round {r + 1}: " + ", ".join(f"{t} {p} {v[-1]:.0f}" for (t, p), v in got.items()),
                           flush=True)
             finally:
-                for p in procs:
-                    p.kill()
+                for hog in hogs:
+                    hog.kill()
             for (t, p), v in got.items():
                 print(f"busy {busy}: {t:9s} {p:8s} best {min(v):7.0f} median {statistics.median(v):7.0f} us/step"
                       f"  (load {os.getloadavg()[0]:.1f})", flush=True)
