@@ -28,7 +28,10 @@ fusion, the four separate integration regions cost more with 2 threads than with
 steps run inside one jitted chunk function (`_advance`) that returns early when some sphere
 has moved more than half the neighbour skin since the last neighbour-list build; the Python
 loop then rebuilds the list, carries the tangential histories over by merging the sorted pair
-keys, and continues. Every `EngineConfig.check_every` steps (and at the end of every `run`) the
+keys, and continues. Each rebuild also lists the sphere-wall pairs that can touch before the
+next one (`dem_core.walls.near_walls`: within half the skin), and the force loop tests only
+those (most spheres of a drum are far from its wall and caps); while a wall's motion changes its
+geometry (a translating or tilting plate) every pair is tested, as before the list. Every `EngineConfig.check_every` steps (and at the end of every `run`) the
 state is checked: a non-finite position, velocity, orientation or angular velocity, a body
 faster than `max_speed_m_s`, or an overlap (sphere pair or sphere-wall) above `max_overlap` of
 the sphere radius raises `SimulationError` naming the step, the simulated time and the body.
@@ -216,7 +219,7 @@ def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
              ref_pos, pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
              cross_body_first, cross_body, cross_out,
              wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-             wall_origin, wall_material, wall_hist,
+             wall_origin, wall_material, wall_hist, wall_near,
              e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
              body_force, body_torque, body_contacts, body_overlap):
     """Up to n_steps Verlet steps; returns (full steps done, midway).
@@ -251,7 +254,7 @@ def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
                       pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
                       cross_body_first, cross_body, cross_out,
                       wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-                      wall_origin, wall_material, wall_hist,
+                      wall_origin, wall_material, wall_hist, wall_near,
                       e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
                       body_force, body_torque, body_contacts, body_overlap,
                       move_dt, z0, lim, sphere_local, ref_pos)
@@ -331,6 +334,9 @@ class Engine:
         self.pairs = np.zeros((0, 2), dtype=np.int32)
         self.pair_history = np.zeros((0, 3))
         self._moving_walls = bool(np.any(self.walls.velocity != 0) or np.any(self.walls.omega != 0))
+        # geometry drift the wall list tolerates before run() relists: points by this [m], unit
+        # normals by 1e-12 (a surface point within 1e6 skins of the wall's point: < this again)
+        self._wall_tol = 1e-6 * self.skin_m
         self._limit_mode = TANGENTIAL_LIMITS[self.config.tangential_limit]
         self._rolling = ROLLING_MODELS[self.config.rolling_model]
         self._rebuild()
@@ -429,7 +435,34 @@ class Engine:
         self.pair_overlap = np.zeros(nl.n_pairs)
         self.pair_owners = None   # made by _owners() for the thread count that runs
         self.ref_pos = nl.ref_pos
+        self._list_walls(0.5 * self.skin_m)
         self.rebuilds += 1
+
+    def _list_walls(self, reach):
+        """The wall list (`walls.near_walls`) for spheres that move up to `reach` [m] from here
+        (a rebuild: half the skin, the rebuild trigger), or every pair while a wall's motion
+        changes its geometry; the history of a pair off the list is cleared (not touching)."""
+        w = self.walls
+        self._wall_shape = (w.point.copy(), w.normal.copy(), w.radius.copy())
+        if W.keeps_geometry(w):
+            # margin: the geometry may drift by round-off up to _wall_tol before run() relists
+            self.wall_near = W.near_walls(w, self.state.sphere_pos, self.state.sphere_radius,
+                                          reach + 2.0 * self._wall_tol)
+            self.wall_history[~self.wall_near] = 0.0
+        else:
+            self.wall_near = np.ones((self.state.n_spheres, w.n), dtype=np.bool_)
+
+    def _wall_list_current(self):
+        """Keep the wall list valid for the run about to start: relisted for every sphere's
+        remaining move (up to a whole skin since the last rebuild) when the walls were moved
+        or their motion now changes their geometry (set between runs)."""
+        point, normal, radius = self._wall_shape
+        w = self.walls
+        moved = not (np.abs(w.point - point).max(initial=0.0) <= self._wall_tol
+                     and np.abs(w.normal - normal).max(initial=0.0) <= 1e-12
+                     and np.array_equal(w.radius, radius))
+        if moved or not W.keeps_geometry(w):
+            self._list_walls(self.skin_m)
 
     def _owners(self):
         """The split of the pair stage between the threads now running
@@ -451,7 +484,8 @@ class Engine:
                 st.sphere_local, st.sphere_pos, st.sphere_radius, self.ref_pos,
                 self.pairs, self.pair_history, self.pair_overlap, *owners.arrays(),
                 self.cross_out, w.kind, w.point, w.normal, w.radius,
-                w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta, it.static_friction,
+                w.velocity, w.omega, w.origin, w.material, self.wall_history, self.wall_near,
+                it.E_eff, it.G_eff, it.beta, it.static_friction,
                 it.rolling_friction, bool(self.config.clip_attractive), self._limit_mode,
                 self._rolling, self.force, self.torque, self.contacts, self.overlap)
 
@@ -465,7 +499,8 @@ class Engine:
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
                 st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap,
                 *owners.arrays(), self.cross_out, w.kind, w.point,
-                w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history, it.E_eff, it.G_eff, it.beta,
+                w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history,
+                self.wall_near, it.E_eff, it.G_eff, it.beta,
                 it.static_friction, it.rolling_friction, bool(self.config.clip_attractive),
                 self._limit_mode, self._rolling, self.force, self.torque, self.contacts,
                 self.overlap, 0.0, 0.0, 0.0, st.sphere_local, self.ref_pos)
@@ -515,6 +550,7 @@ class Engine:
             if not (isinstance(every, (int, np.integer)) and every >= 1) or not callable(fn):
                 raise InputError("observers: expected (every >= 1, callable) pairs")
             obs.append((int(every), fn))
+        self._wall_list_current()
         with self._threads():
             return self._run(steps, obs)
 

@@ -28,7 +28,8 @@ One call of `_forces` does, in this order:
    for any thread count, without a per-pair buffer for the pairs inside one owner.
 2. ``prange`` over bodies: each body adds its own sphere-wall contacts (spheres in body order, walls in wall order; dense wall history
    ``(ns, nw, 3)``, see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's
-   velocity at the contact point subtracted), then gravity ``m g``; with ``kick_h > 0`` the
+   velocity at the contact point subtracted; only the pairs of the wall list ``wall_near (ns, nw)``,
+   `dem_core.walls.near_walls`, are tested: the others cannot touch and their history is 0), then gravity ``m g``; with ``kick_h > 0`` the
    body's velocities then take the step's second kick by kick_h (`dem_core.rigid_body`), in
    the same loop, which saves the engine a parallel region per step (0: no kick); with
    ``move_dt > 0`` too, the body then starts the next step there: its first kick, drift,
@@ -188,7 +189,7 @@ def _forces(dt, kick_h, gx, gy, gz, period,
             pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
             cross_body_first, cross_body, cross_out,
             wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-            wall_origin, wall_material, wall_hist,
+            wall_origin, wall_material, wall_hist, wall_near,
             e_eff, g_eff, beta, mu_s, mu_r,
             clip_attractive, limit_mode, rolling_model,
             body_force, body_torque, body_contacts, body_overlap,
@@ -311,6 +312,8 @@ def _forces(dt, kick_h, gx, gy, gz, period,
         for s in range(body_first[b], body_first[b + 1]):
             r = sphere_radius[s]
             for w in range(nw):
+                if not wall_near[s, w]:   # off the wall list: not touching, history already 0
+                    continue
                 delta, nx, ny, nz, cx, cy, cz, uwx, uwy, uwz = _wall_contact(
                     wall_kind[w], wall_point[w, 0], wall_point[w, 1], wall_point[w, 2],
                     wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2], wall_radius[w],
@@ -426,7 +429,7 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
             state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
             state.sphere_radius, pairs, pair_history, pair_overlap, *pair_index.arrays(), cross_out,
             walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
-            walls.origin, walls.material, wall_history,
+            walls.origin, walls.material, wall_history, np.ones((ns, walls.n), dtype=np.bool_),
             interactions.E_eff, interactions.G_eff, interactions.beta,
             interactions.static_friction, interactions.rolling_friction,
             bool(clip_attractive), int(limit_mode), int(rolling_model),

@@ -38,7 +38,7 @@ from dem_core.config import JIT, MIN_NORMAL_LENGTH
 from seedcal.errors import InputError
 
 __all__ = ["PLANE", "CYLINDER", "DISC", "Wall", "WallArrays", "plane", "disc", "cylinder",
-           "wall_arrays", "contact", "advance_walls"]
+           "wall_arrays", "contact", "near_walls", "keeps_geometry", "advance_walls"]
 
 PLANE = 0
 CYLINDER = 1
@@ -301,6 +301,61 @@ def contact(walls: WallArrays, sphere_pos, sphere_radius) -> dict:
                  walls.origin, pos, rad, out)
     return {"overlap": out[:, :, 0].copy(), "normal": out[:, :, 1:4].copy(),
             "point": out[:, :, 4:7].copy(), "wall_velocity": out[:, :, 7:10].copy()}
+
+
+@numba.jit(**JIT)
+def _near_all(kind, point, normal, radius, velocity, omega, origin, pos, rad, reach, out):
+    for i in range(pos.shape[0]):
+        for k in range(kind.shape[0]):
+            out[i, k] = _wall_contact(kind[k], point[k, 0], point[k, 1], point[k, 2],
+                                      normal[k, 0], normal[k, 1], normal[k, 2], radius[k],
+                                      velocity[k, 0], velocity[k, 1], velocity[k, 2],
+                                      omega[k, 0], omega[k, 1], omega[k, 2],
+                                      origin[k, 0], origin[k, 1], origin[k, 2],
+                                      pos[i, 0], pos[i, 1], pos[i, 2], rad[i] + reach)[0] > 0.0
+
+
+def near_walls(walls: WallArrays, sphere_pos, sphere_radius, reach: float) -> np.ndarray:
+    """Which sphere-wall pairs can touch while no sphere moves farther than `reach` [m] and the
+    walls keep their geometry: ``(ns, nw)`` bool, the engine's wall list.
+
+    A pair is listed when the sphere inflated by `reach` touches the wall. Each wall's contact
+    test is "the distance from the centre to the wall's point set (plane, disc, cylinder surface;
+    signed for a plane's side) is below r", and that distance changes by at most the centre's
+    displacement, so every pair that touches after a move of up to `reach` is listed.
+    """
+    pos = np.ascontiguousarray(sphere_pos, dtype=np.float64)
+    rad = np.ascontiguousarray(sphere_radius, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 3 or rad.shape != (pos.shape[0],):
+        raise InputError(f"sphere_pos (ns, 3) and sphere_radius (ns,): got {pos.shape} and {rad.shape}")
+    if not (np.isfinite(reach) and reach >= 0):
+        raise InputError(f"reach: must be a length >= 0 [m], got {reach!r}")
+    out = np.zeros((pos.shape[0], walls.n), dtype=np.bool_)
+    _near_all(walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
+              walls.origin, pos, rad, float(reach), out)
+    return out
+
+
+def keeps_geometry(walls: WallArrays, tol: float = 1e-12) -> bool:
+    """True when every wall's motion leaves its surface where it is (a drum turning about its
+    own axis, end caps spinning about their normal): no translation, and any rotation about the
+    wall's own normal or axis, through its axis point or centre for a cylinder or disc (a plane
+    may spin about any line along its normal). Then a wall list (`near_walls`) stays valid
+    while the walls turn. `tol`: relative tolerance of the parallel tests."""
+    for k in range(walls.n):
+        if np.any(walls.velocity[k] != 0.0):
+            return False
+        w = walls.omega[k]
+        speed = float(np.linalg.norm(w))
+        if speed == 0.0:
+            continue
+        a = w / speed
+        if np.linalg.norm(np.cross(a, walls.normal[k])) > tol:
+            return False
+        arm = walls.point[k] - walls.origin[k]
+        if walls.kind[k] != PLANE and np.linalg.norm(np.cross(a, arm)) > tol * max(1.0, float(np.linalg.norm(arm))):
+            return False
+    return True
 
 
 @numba.jit(**JIT)

@@ -492,3 +492,49 @@ def test_fused_first_half_step_matches_the_separate_kernels_bit_for_bit():
     assert far_s and far_f == 2                     # both spheres of clump 0 moved > half skin
     for a, b in zip(fused, separate):
         assert np.array_equal(a, b)
+
+
+def _heap_in_a_turning_cup(skin):
+    """The clump grid falling into a cup whose floor and wall turn about its axis."""
+    rng = np.random.default_rng(7)
+    tpl, pos, r = _clump_grid(rng)
+    st = build_state(tpl, pos, velocities=rng.normal(0, 0.3, pos.shape) + [0, 0, -0.3], materials=0)
+    cup = [W.disc((0.005, 0.005, 0), (0, 0, 1), 0.0085, "304", omega=(0, 0, 20.0)),
+           W.cylinder((0.005, 0.005, 0), (0, 0, 1), 0.0085, "304", omega_about_axis=20.0)]
+    return Engine(st, TABLE.scale_shear_modulus(value=1e6), cup,
+                  EngineConfig(threads=1, dt_s=2e-6, skin_m=skin * r))
+
+
+def test_wall_list_gives_the_bits_of_testing_every_wall(monkeypatch):
+    # the force loop tests only the sphere-wall pairs listed at the last rebuild: with walls
+    # that keep their geometry while they turn, the run must be the one that tests every pair
+    # each step (as when keeps_geometry is False), to the bit, over many rebuilds
+    runs = []
+    for listed in (True, False):
+        if not listed:
+            monkeypatch.setattr(W, "keeps_geometry", lambda walls, tol=1e-12: False)
+        eng = _heap_in_a_turning_cup(0.1)
+        seen = []   # sphere-wall contacts (their springs), every 50 steps
+        eng.run(6000, observers=[(50, lambda e: seen.append(int(e.wall_history.any(axis=2).sum())))])
+        runs.append((eng.state.body_pos.copy(), eng.state.body_angvel.copy(),
+                     eng.wall_history.copy(), eng.wall_near.copy(), eng.rebuilds, sum(seen)))
+    (pos, w, whist, near, rebuilds, touched), (pos2, w2, whist2, near2, _, _) = runs
+    assert rebuilds > 10 and touched > 200   # the walls held the heap
+    assert near.sum() < 0.5 * near.size and near2.all()     # the list left most pairs out
+    assert np.array_equal(pos, pos2) and np.array_equal(w, w2) and np.array_equal(whist, whist2)
+
+
+def test_wall_moved_or_set_tilting_between_runs_is_relisted():
+    # a sphere 3 mm above a fixed plate, gravity off: off the list; the plate raised between
+    # runs to overlap it by 1 % of its radius must push it at once (run() relists)
+    eng = _sphere_on_plate(v0=0.0, gap=3e-3, gravity_m_s2=(0.0, 0.0, 0.0))
+    eng.run(5)
+    assert not eng.wall_near.any() and eng.contacts[0] == 0
+    eng.walls.point[0, 2] = 3e-3 + 2e-5
+    eng.run(1)
+    assert eng.wall_near[0, 0] and eng.contacts[0] == 1 and eng.force[0, 2] > 0
+    # a plate that tilts changes its geometry as it moves: every pair is tested each step
+    eng = _sphere_on_plate(v0=0.0, gap=3e-3, gravity_m_s2=(0.0, 0.0, 0.0))
+    eng.walls.omega[0] = (0.5, 0.0, 0.0)
+    eng.run(1)
+    assert eng.wall_near.all()

@@ -189,3 +189,54 @@ def test_bad_input():
     with pytest.raises(InputError, match="sphere_pos"):
         W.contact(W.wall_arrays([W.plane((0, 0, 0), (0, 0, 1), "304")], MATS),
                   np.array([[0, 0, np.nan]]), np.array([1e-3]))
+
+
+def test_wall_list_holds_every_pair_that_touches_after_a_move_up_to_reach():
+    # near_walls(reach) must list every sphere-wall pair that touches once the sphere has moved
+    # by up to `reach` in any direction (the engine lists at each rebuild with reach = half the
+    # skin); checked against the naive twin, with moves of exactly `reach` (the worst case)
+    rng = np.random.default_rng(11)
+    walls = [W.plane((0, 0.01, 0), (0.2, 1, -0.1), "304"),
+             W.cylinder((0.001, 0, 0.002), (0.1, 0, 1), 0.02, "304", omega_about_axis=-1.3),
+             W.disc((0, 0, -0.01), (0, 0.3, 1), 0.012, "ABS")]
+    arr = W.wall_arrays(walls, MATS)
+    pos = rng.uniform(-0.025, 0.025, (600, 3))
+    rad = rng.uniform(0.5e-3, 3e-3, 600)
+    reach = 1.5e-3
+    listed = W.near_walls(arr, pos, rad, reach)
+    touched = np.zeros_like(listed)
+    for i in range(len(pos)):
+        for _ in range(12):
+            u = rng.normal(size=3)
+            moved = pos[i] + reach * u / np.linalg.norm(u)
+            for k, wall in enumerate(walls):
+                if _naive_contact(wall, moved, rad[i]) is not None:
+                    touched[i, k] = True
+    assert touched.sum() > 100            # the moves did bring spheres onto every kind of wall
+    assert np.all(touched.sum(axis=0) > 0)
+    assert not np.any(touched & ~listed)  # none of them was off the list
+    # ... and the list is a list: it leaves out spheres far from a wall (reach 0 lists exactly
+    # the spheres touching now, which the moves above add to)
+    assert listed.sum() < 0.5 * listed.size
+    now = W.near_walls(arr, pos, rad, 0.0)
+    np.testing.assert_array_equal(now, W.contact(arr, pos, rad)["overlap"] > 0)
+    assert np.any(touched & ~now)
+
+
+def test_keeps_geometry_only_for_motions_that_leave_the_surface_in_place():
+    def keeps(*walls):
+        return W.keeps_geometry(W.wall_arrays(walls, MATS))
+    drum = [W.cylinder((0, 0, 0.1), (0, 0, 1), 0.075, "304", omega_about_axis=1.05),
+            W.disc((0, 0, 0), (0, 0, 1), 0.075, "304", omega=(0, 0, 1.05)),
+            W.disc((0, 0, 0.2), (0, 0, -1), 0.075, "ABS", omega=(0, 0, 1.05), origin=(0, 0, 0.1))]
+    assert keeps(*drum)
+    assert keeps(W.plane((0.3, 0, 0), (0, 0, 1), "304", omega=(0, 0, 2.0), origin=(0, 0, 0)))
+    assert keeps(W.plane((0, 0, 0), (0, 0, 1), "304"))
+    assert not keeps(W.plane((0, 0, 0), (0, 0, 1), "304", velocity=(0, 0, 0.01)))   # lifts
+    assert not keeps(W.plane((0, 0, 0), (0, 0, 1), "304", omega=(0.1, 0, 0)))       # tilts
+    assert not keeps(W.disc((0.01, 0, 0), (0, 0, 1), 0.075, "304", omega=(0, 0, 1.0),
+                            origin=(0, 0, 0)))                                       # off-centre
+    assert not keeps(W.cylinder((0, 0, 0), (0, 0, 1), 0.075, "304"),
+                     W.plane((0, 0, 0), (1, 0, 0), "304", omega=(0, 0, 1.0)))       # one of two
+    with pytest.raises(InputError, match="reach"):
+        W.near_walls(W.wall_arrays(drum, MATS), np.zeros((1, 3)), np.array([1e-3]), -1.0)
