@@ -384,23 +384,53 @@ def _build_pairs(body_pos, body_bound, body_quat, body_box, body_first, sphere_p
 SPHERE_SCRATCH = 24
 
 
+@jit(inline="always", **JIT)
+def _cell_gap(u, c, k, edge):
+    """Distance along one axis from coordinate u (from the grid's origin, in cell c) to cell k,
+    less a margin of 1e-9 cell for the binning's round-off (so never more than the truth)."""
+    if k < c:
+        return max(0.0, u - (k + 1) * edge - 1e-9 * edge)
+    if k > c:
+        return max(0.0, k * edge - u - 1e-9 * edge)
+    return 0.0
+
+
 @jit(**JIT)
 def _scan_sorted_cells(i, xi, yi, zi, ri, bi, out, n_max, xs, ys, zs, rs, bs, ids, cell, skin, dims,
-                       cell_first, period):
+                       cell_first, period, lo, inv, max_r):
     """Partners j > i (other bodies) of sphere i (at xi, yi, zi, radius ri, body bi), from the
     27 cells around its `cell`: counts them all and writes the first `n_max` into `out`, in
     scan order. Reads the cell-sorted copies
     (``xs[k]`` is the x of sphere ``ids[k]``, the k-th in cell order): each cell's spheres are
     contiguous, so the scan reads memory in runs; the arithmetic is that of reading
-    ``sphere_pos`` (the same bits, the same pairs)."""
+    ``sphere_pos`` (the same bits, the same pairs). A neighbour cell farther from the sphere
+    than its largest cut-off, ri + max_r + skin, is not read (a small sphere next to cells
+    sized for the largest one reaches few of them); along a periodic z every cell is read."""
     cz = cell % dims[2]
     cy = (cell // dims[2]) % dims[1]
     cx = cell // (dims[1] * dims[2])
     z0, nzc = _z_cells(cz, dims[2], period)
+    reach = ri + max_r + skin
+    reach2 = reach * reach
+    ux = xi - lo[0]
+    uy = yi - lo[1]
+    uz = zi - lo[2]
+    ex = 1.0 / inv[0]
+    ey = 1.0 / inv[1]
+    ez = 1.0 / inv[2]
     n = 0
     for ix in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+        gx = _cell_gap(ux, cx, ix, ex)
         for iy in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+            gy = _cell_gap(uy, cy, iy, ey)
+            gxy = gx * gx + gy * gy
+            if gxy >= reach2:
+                continue
             for t in range(nzc):
+                if period is None:
+                    gz = _cell_gap(uz, cz, z0 + t, ez)
+                    if gxy + gz * gz >= reach2:
+                        continue
                 iz = _wrap_cell(z0 + t, dims[2], period)
                 cc = (ix * dims[1] + iy) * dims[2] + iz
                 for k in range(cell_first[cc], cell_first[cc + 1]):
@@ -452,7 +482,7 @@ def _build_pairs_spheres(sphere_pos, sphere_radius, sphere_body, skin, max_cells
         count[i + 1] = _scan_sorted_cells(i, sphere_pos[i, 0], sphere_pos[i, 1], sphere_pos[i, 2],
                                           sphere_radius[i], sphere_body[i], scratch[i], SPHERE_SCRATCH,
                                           xs, ys, zs, rs, bs, cell_sphere, cell_of[i], skin, dims,
-                                          cell_first, period)
+                                          cell_first, period, lo, inv, max_r)
     for i in range(ns):
         count[i + 1] += count[i]
     pairs = np.empty((count[ns], 2), dtype=np.int32)
@@ -463,7 +493,7 @@ def _build_pairs_spheres(sphere_pos, sphere_radius, sphere_body, skin, max_cells
             row = np.empty(n, dtype=np.int32)
             _scan_sorted_cells(i, sphere_pos[i, 0], sphere_pos[i, 1], sphere_pos[i, 2],
                                sphere_radius[i], sphere_body[i], row, n, xs, ys, zs, rs, bs,
-                               cell_sphere, cell_of[i], skin, dims, cell_first, period)
+                               cell_sphere, cell_of[i], skin, dims, cell_first, period, lo, inv, max_r)
         else:
             row = scratch[i]
         for p in range(n):  # insertion sort on j: sorted, deterministic output
