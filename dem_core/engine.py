@@ -18,23 +18,24 @@ One step of length dt (velocity Verlet + NO_SQUISH, `dem_core.rigid_body`):
 3. forces and torques at the new positions (`dem_core.forces`: pairs, walls, gravity);
 4. kick(dt/2).
 
-Each step is one parallel loop over pairs and one over bodies: the pair loop of `_forces`,
-and its body loop, which ends with the kick of 4 and then starts the next step there, body by
-body (1-2, the sphere positions, the periodic wrap and the skin check:
+Each step is one parallel loop over pairs and one over bodies: the pair loop of `_forces`, and
+its body loop, which ends with the kick of 4 and then starts the next step there, body by body
+(1-2, the sphere positions, the periodic wrap and the skin check:
 `dem_core.rigid_body._move_body`); only the first step of a chunk runs 1-2 in a loop of its own
 (`_kick_drift_place`). The walls move between the two loops: no body's kinematics depends on
 them. (Every parallel region is a thread wake-up and a barrier: measured before the first
-fusion, the four separate integration regions cost more with 2 threads than with 1.) The
-steps run inside one jitted chunk function (`_advance`) that returns early when some sphere
-has moved more than half the neighbour skin since the last neighbour-list build; the Python
-loop then rebuilds the list, carries the tangential histories over by merging the sorted pair
-keys, and continues. Each rebuild also lists the sphere-wall pairs that can touch before the
-next one (`dem_core.walls.near_walls`: within half the skin), and the force loop tests only
-those (most spheres of a drum are far from its wall and caps); while a wall's motion changes its
-geometry (a translating or tilting plate) every pair is tested, as before the list. Every `EngineConfig.check_every` steps (and at the end of every `run`) the
-state is checked: a non-finite position, velocity, orientation or angular velocity, a body
-faster than `max_speed_m_s`, or an overlap (sphere pair or sphere-wall) above `max_overlap` of
-the sphere radius raises `SimulationError` naming the step, the simulated time and the body.
+fusion, the four separate integration regions cost more with 2 threads than with 1.) The steps
+run inside one jitted chunk function (`_advance`) that returns early when some sphere has moved
+more than half the neighbour skin since the last neighbour-list build; the Python loop then
+rebuilds the list, carries the tangential histories over by merging the sorted pair keys, and
+continues. Each rebuild also lists the sphere-wall pairs that can touch before the next one
+(`dem_core.walls.near_walls`: within half the skin), and the force loop tests only those (most
+spheres of a drum are far from its wall and caps); while a wall's motion changes its geometry (a
+translating or tilting plate) every pair is tested, as before the list. Every
+`EngineConfig.check_every` steps (and at the end of every `run`) the state is checked: a
+non-finite position, velocity, orientation or angular velocity, a body faster than
+`max_speed_m_s`, or an overlap (sphere pair or sphere-wall) above `max_overlap` of the sphere
+radius raises `SimulationError` naming the step, the simulated time and the body.
 
 The time step is checked when the engine is built: `dem_core.timestep.check_time_step` against
 the Rayleigh time of the smallest sphere of each body material and the Hertz contact time of

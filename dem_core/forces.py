@@ -26,16 +26,17 @@ One call of `_forces` does, in this order:
    its own pairs in order, computing each and adding it to both bodies, or adding a crossing
    pair's i side. Every body's sum has the one-thread order, so the forces are the same bits
    for any thread count, without a per-pair buffer for the pairs inside one owner.
-2. ``prange`` over bodies: each body adds its own sphere-wall contacts (spheres in body order, walls in wall order; dense wall history
-   ``(ns, nw, 3)``, see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's
-   velocity at the contact point subtracted; only the pairs of the wall list ``wall_near (ns, nw)``,
-   `dem_core.walls.near_walls`, are tested: the others cannot touch and their history is 0), then gravity ``m g``; with ``kick_h > 0`` the
-   body's velocities then take the step's second kick by kick_h (`dem_core.rigid_body`), in
-   the same loop, which saves the engine a parallel region per step (0: no kick); with
-   ``move_dt > 0`` too, the body then starts the next step there: its first kick, drift,
-   sphere placement and skin check (`dem_core.rigid_body._move_body`), one more region saved.
-   A body's motion touches only that body's rows, and every pair was summed in step 1, so
-   moving body b while other bodies are still summing changes none of their inputs.
+2. ``prange`` over bodies: each body adds its own sphere-wall contacts (spheres in body order,
+   walls in wall order; dense wall history ``(ns, nw, 3)``, see `dem_core.walls`; m* = the
+   body's mass, R* = the sphere's radius, the wall's velocity at the contact point subtracted;
+   only the pairs of the wall list ``wall_near (ns, nw)``, `dem_core.walls.near_walls`, are
+   tested: the others cannot touch and their history is 0), then gravity ``m g``; with
+   ``kick_h > 0`` the body's velocities then take the step's second kick by kick_h
+   (`dem_core.rigid_body`), in the same loop, which saves the engine a parallel region per step
+   (0: no kick); with ``move_dt > 0`` too, the body then starts the next step there: its first
+   kick, drift, sphere placement and skin check (`dem_core.rigid_body._move_body`), one more
+   region saved. A body's motion touches only that body's rows, and every pair was summed in
+   step 1, so moving body b while other bodies are still summing changes none of their inputs.
 
 On one thread (one owner) there are no crossing pairs: step 1 is the plain loop over the pairs,
 in order, each added to its two bodies at once.
