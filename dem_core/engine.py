@@ -442,10 +442,13 @@ class Engine:
     def _list_walls(self, reach):
         """The wall list (`walls.near_walls`) for spheres that move up to `reach` [m] from here
         (a rebuild: half the skin, the rebuild trigger), or every pair while a wall's motion
-        changes its geometry; the history of a pair off the list is cleared (not touching)."""
+        changes its geometry, or while a periodic axis crosses a wall that is not the same along
+        it; the history of a pair off the list is cleared (not touching)."""
         w = self.walls
         self._wall_shape = (w.point.copy(), w.normal.copy(), w.radius.copy())
-        if W.keeps_geometry(w):
+        # a periodic wrap moves a sphere by a period without a rebuild: only walls that look the
+        # same from there (the drum's cylinder about z) can keep a list across it
+        if W.keeps_geometry(w) and (self.period == 0 or W.invariant_along(w, (0.0, 0.0, 1.0))):
             # margin: the geometry may drift by round-off up to _wall_tol before run() relists
             self.wall_near = W.near_walls(w, self.state.sphere_pos, self.state.sphere_radius,
                                           reach + 2.0 * self._wall_tol)

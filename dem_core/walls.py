@@ -38,7 +38,7 @@ from dem_core.config import JIT, MIN_NORMAL_LENGTH
 from seedcal.errors import InputError
 
 __all__ = ["PLANE", "CYLINDER", "DISC", "Wall", "WallArrays", "plane", "disc", "cylinder",
-           "wall_arrays", "contact", "near_walls", "keeps_geometry", "advance_walls"]
+           "wall_arrays", "contact", "near_walls", "keeps_geometry", "invariant_along", "advance_walls"]
 
 PLANE = 0
 CYLINDER = 1
@@ -355,6 +355,21 @@ def keeps_geometry(walls: WallArrays, tol: float = 1e-12) -> bool:
         arm = walls.point[k] - walls.origin[k]
         if walls.kind[k] != PLANE and np.linalg.norm(np.cross(a, arm)) > tol * max(1.0, float(np.linalg.norm(arm))):
             return False
+    return True
+
+
+def invariant_along(walls: WallArrays, axis, tol: float = 1e-12) -> bool:
+    """True when every wall is unchanged by a shift along the unit `axis`: a plane parallel to it,
+    a cylinder about it (a disc never is). A periodic boundary moves a sphere by a whole period
+    along its axis without a rebuild, so a wall list needs walls that look the same from there."""
+    a = np.asarray(axis, dtype=float)
+    for k in range(walls.n):
+        n = walls.normal[k]
+        if walls.kind[k] == PLANE and abs(float(np.dot(a, n))) <= tol:
+            continue
+        if walls.kind[k] == CYLINDER and np.linalg.norm(np.cross(a, n)) <= tol:
+            continue
+        return False
     return True
 
 

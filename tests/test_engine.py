@@ -538,3 +538,19 @@ def test_wall_moved_or_set_tilting_between_runs_is_relisted():
     eng.walls.omega[0] = (0.5, 0.0, 0.0)
     eng.run(1)
     assert eng.wall_near.all()
+
+
+def test_periodic_axis_keeps_a_wall_list_only_for_walls_the_same_along_it():
+    # a wrap moves a sphere by a whole period without a rebuild: a wall list may skip it only for
+    # walls unchanged along z (a side plate, the drum's cylinder); a plate across z, or a disc,
+    # is tested for every sphere each step
+    from dem_core.state import RigidTemplate
+    tpl = RigidTemplate.sphere(2e-3, TABLE.material("seed").density)
+    cfg = EngineConfig(period_z_m=0.03, gravity_m_s2=(0.0, 0.0, 0.0))
+    def near(wall):
+        st = build_state(tpl, [[0.0, 0.0, 0.01]], materials=TABLE.index("seed"))
+        return Engine(st, TABLE, [wall], cfg).wall_near
+    assert not near(W.plane((-0.01, 0, 0), (1, 0, 0), "304")).any()            # 8 mm away: off
+    assert not near(W.cylinder((0, 0, 0), (0, 0, 1), 0.02, "304")).any()
+    assert near(W.plane((0, 0, -0.01), (0, 0, 1), "304")).all()                # across z
+    assert near(W.disc((0.01, 0, 0), (1, 0, 0), 0.005, "304")).all()
