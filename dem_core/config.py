@@ -82,6 +82,12 @@ if "NUMBA_CACHE_DIR" not in os.environ:
 # which the Python layer detects and reports).
 # (no `nopython` key: it is the default since Numba 0.59 and `njit(nopython=True)` warns.)
 JIT = dict(cache=True, fastmath=False, error_model="numpy")
+# Kernels called once per contact (the contact laws, rolling torques, the wall contact) are also
+# decorated inline="always": Numba compiles each jitted function into its own library, and LLVM
+# left the calls to tangential_spring, _rolling_torques and _wall_contact out of line in the
+# force loop (an argument block and a returned tuple through memory, per contact). Inlined, the
+# loop is one body the compiler schedules across: the same bits, 14-16 % off a force call
+# (docs/liggghts-comparison.md, "Inlined contact laws"), for about 15 s more compilation.
 PARALLEL_JIT = dict(JIT, parallel=True)
 
 # Overlaps below this fraction of the smaller radius are treated as touching-but-not-loaded:

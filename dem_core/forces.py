@@ -74,7 +74,7 @@ __all__ = ["compute_forces", "CROSS_COLUMNS"]
 CROSS_COLUMNS = 12
 
 
-@jit(**JIT)
+@jit(inline="always", **JIT)
 def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz,
                      lever2_i, lever2_j, r_eff, cdt_lever):
     """Rolling-friction torques (on body i, on body j) [N m] of one contact, by model id.

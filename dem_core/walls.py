@@ -178,7 +178,7 @@ def wall_arrays(walls, material_index) -> WallArrays:
                       np.ascontiguousarray(arrs["origin"]), mat, tuple(w.material for w in walls))
 
 
-@numba.jit(**JIT)
+@numba.jit(inline="always", **JIT)
 def _wall_contact(kind, px, py, pz, nx, ny, nz, radius, vx, vy, vz, ox, oy, oz, gx, gy, gz,
                   x, y, z, r):
     """Contact of a sphere (centre x,y,z, radius r) with one wall; scalars in, scalars out.

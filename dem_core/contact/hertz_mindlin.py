@@ -87,7 +87,7 @@ LIMIT_TOTAL_FORCE = 1
 DAMPING_FACTOR = 2.0 * math.sqrt(5.0 / 6.0)
 
 
-@jit(**JIT)
+@jit(inline="always", **JIT)
 def tangential_spring(nx, ny, nz, vx, vy, vz, xix, xiy, xiz, dt, s_t, gamma_t, f_cap,
                       limit_mode):
     """Tangential spring + dashpot with history and the Coulomb limit (shared by all laws).
@@ -143,7 +143,7 @@ def tangential_spring(nx, ny, nz, vx, vy, vz, xix, xiy, xiz, dt, s_t, gamma_t, f
     return ftx, fty, ftz, sx, sy, sz, sliding
 
 
-@jit(**JIT)
+@jit(inline="always", **JIT)
 def hertz_mindlin(delta, nx, ny, nz, vx, vy, vz, xix, xiy, xiz, dt,
                   e_eff, g_eff, r_eff, m_eff, beta, mu_s, clip_attractive, limit_mode):
     """Force on i, updated tangential history, normal force, elastic normal force, sliding flag.

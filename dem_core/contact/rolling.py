@@ -59,7 +59,7 @@ ROLLING_MODELS = {"edem_standard": ROLLING_EDEM_STANDARD, "edem_rvd": ROLLING_ED
                   "cdt": ROLLING_CDT}
 
 
-@jit(**JIT)
+@jit(inline="always", **JIT)
 def edem_standard_torque(mu_r, fn_abs, lever, wx, wy, wz):
     """EDEM standard: torque on ONE body, -mu_r |F_n| R_i w/|w|.
 
@@ -74,7 +74,7 @@ def edem_standard_torque(mu_r, fn_abs, lever, wx, wy, wz):
     return c * wx, c * wy, c * wz
 
 
-@jit(**JIT)
+@jit(inline="always", **JIT)
 def edem_rvd_torque(mu_r, fn_abs, r_eff, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wjz):
     """EDEM RVD: torque on i (and, the same vector, on j) [N m].
 
@@ -95,7 +95,7 @@ def edem_rvd_torque(mu_r, fn_abs, r_eff, nx, ny, nz, wix, wiy, wiz, wjx, wjy, wj
     return c * tx, c * ty, c * tz
 
 
-@jit(**JIT)
+@jit(inline="always", **JIT)
 def cdt_torque(mu_r, fn_elastic, lever, nx, ny, nz, wrx, wry, wrz):
     """LIGGGHTS CDT: torque on i [N m] (on j it is the negative).
 
