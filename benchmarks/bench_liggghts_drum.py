@@ -111,8 +111,9 @@ def _mpi(ranks):
 
 
 def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, settle_s=0.3, wave_fraction=0.12,
-                 bed="insert", segments=None):
-    """Run the exported deck; returns {loop_s of the timed run, atoms, wall_s, folder}."""
+                 bed="insert", segments=None, repeats=1):
+    """Run the exported deck; returns {loop_s of the fastest of `repeats` timed runs (one after the
+    other in the same process) and every run's rate, atoms, wall_s, folder}."""
     from dem_core.export import export_case, write_liggghts
     case = export_case(cfg)
     work = keep or tempfile.mkdtemp(prefix="bench_liggghts_drum_")
@@ -120,22 +121,17 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     if ranks > 1:  # split along x for a slice, along the axis for a long drum
         procs = f"{ranks} 1 1" if case.drum.periodic or case.drum.length < 0.1 else f"1 1 {ranks}"
     exp = write_liggghts(case, work, processors=procs, dump=dump, timing_steps=0 if dump else steps,
-                         settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments)
+                         timing_runs=repeats, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments)
     t0 = time.perf_counter()
-    # one rank: the CPU time of the timed run too (utime + stime of the process, read from /proc when
-    # LIGGGHTS announces that run and when it reports its loop time): robust to a loaded machine
+    # one rank: the CPU time of each timed run too (utime + stime of the process, read from /proc when
+    # LIGGGHTS announces a run and when it reports its loop time): robust to a loaded machine
     line_buffered = [shutil.which("stdbuf"), "-oL"] if shutil.which("stdbuf") and ranks == 1 else []
     proc = subprocess.Popen(line_buffered + _mpi(ranks) + [shutil.which("liggghts"), "-in", "in.drum", "-log", "log.drum"],
                             cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace")
-    lines, runs, cpu_marks = [], 0, []
-    n_runs = None if dump else len(re.findall(r"^run ", (Path(work) / "in.drum").read_text(), flags=re.M))
+    lines, cpu_marks = [], []   # CPU time at each run's start and end (one rank)
     for line in proc.stdout:
         lines.append(line)
-        if line.startswith("Setting up run"):
-            runs += 1
-            if ranks == 1 and n_runs and runs == n_runs - 1:
-                cpu_marks.append(_cpu_s(proc.pid))
-        elif line.startswith("Loop time") and ranks == 1 and len(cpu_marks) == 1:
+        if ranks == 1 and (line.startswith("Setting up run") or line.startswith("Loop time")):
             cpu_marks.append(_cpu_s(proc.pid))
     proc.wait(timeout=timeout)
     wall = time.perf_counter() - t0
@@ -149,13 +145,25 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     res = {"ranks": ranks, "wall_s": wall, "atoms": int(loops[-1][3]), "folder": work, "case": case,
            "phases": exp.phases, "inserted": inserted, "same_count": inserted == case.n_particles}
     if not dump:
-        timed = loops[-2]     # the run after the spin-up (the deck's last run is one frame)
-        assert int(timed[2]) == steps, timed
-        res.update(loop_s=float(timed[0]), sphere_steps_per_s=int(timed[3]) * steps / float(timed[0]))
-        if len(cpu_marks) == 2 and cpu_marks[1] > cpu_marks[0]:
-            res["cpu_s"] = cpu_marks[1] - cpu_marks[0]
-            res["sphere_steps_per_cpu_s"] = int(timed[3]) * steps / res["cpu_s"]
+        # the runs after the spin-up (the deck's last run is one frame)
+        timed = loops[-1 - repeats:-1]
+        assert len(timed) == repeats and all(int(t[2]) == steps for t in timed), timed
+        atoms = int(timed[0][3])
+        rates = [atoms * steps / float(t[0]) for t in timed]
+        best = int(np.argmax(rates))
+        res.update(loop_s=float(timed[best][0]), sphere_steps_per_s=rates[best], rates=rates)
+        if len(cpu_marks) == 2 * len(loops):   # run k's marks: 2k (start), 2k + 1 (end)
+            k = len(loops) - 1 - repeats + best
+            cpu = cpu_marks[2 * k + 1] - cpu_marks[2 * k]
+            if cpu > 0:
+                res["cpu_s"] = cpu
+                res["sphere_steps_per_cpu_s"] = atoms * steps / cpu
     return res
+
+
+def _spread(rates):
+    """'k runs a-b; ' (the slowest and fastest of several timed runs), or '' for one."""
+    return f"{len(rates)} runs {min(rates):.3g}-{max(rates):.3g}; " if len(rates) > 1 else ""
 
 
 def _cpu_s(pid):
@@ -205,8 +213,9 @@ def filled_engine(cfg_sets):
     return eng, ecfg, time.perf_counter() - t0
 
 
-def seedcal_timing(cfg_sets, steps, threads):
-    """Fill, spin up, then time `steps` steps for each thread count (this process's layer)."""
+def seedcal_timing(cfg_sets, steps, threads, repeats=1):
+    """Fill, spin up, then time `steps` steps `repeats` times for each thread count (this
+    process's layer); the fastest run is reported, with every run's rate."""
     import numba
     from dataclasses import replace
     eng, ecfg, fill_wall = filled_engine(cfg_sets)
@@ -215,12 +224,16 @@ def seedcal_timing(cfg_sets, steps, threads):
     for th in threads:
         eng.config = replace(ecfg, threads=th)
         eng.run(20)                    # first touches, thread pool start
-        c1, t1 = time.process_time(), time.perf_counter()
-        eng.run(steps)
-        wall, cpu = time.perf_counter() - t1, time.process_time() - c1
+        runs = []
+        for _ in range(repeats):
+            c1, t1 = time.process_time(), time.perf_counter()
+            eng.run(steps)
+            runs.append((time.perf_counter() - t1, time.process_time() - c1))
+        wall, cpu = min(runs)
         rows.append({"threads": th, "wall_s": wall, "cpu_s": cpu, "load": os.getloadavg()[0],
                      "sphere_steps_per_s": state.n_spheres * steps / wall,
                      "sphere_steps_per_cpu_s": state.n_spheres * steps / cpu,
+                     "rates": [state.n_spheres * steps / w for w, _ in runs],
                      "layer": numba.threading_layer() if th > 1 else "serial"})
     return {"n_spheres": state.n_spheres, "n_bodies": state.n_bodies, "dt_s": eng.dt_s, "fill_wall_s": fill_wall,
             "rows": rows, "profile": profile(eng, steps, threads)}
@@ -261,11 +274,12 @@ def profile(eng, steps, threads, calls=20):
     return out
 
 
-def run_seedcal(cfg, steps, layer, threads=(1, 2), timeout=3600):
+def run_seedcal(cfg, steps, layer, threads=(1, 2), timeout=3600, repeats=1):
     sets = config_sets(cfg)
     env = dict(os.environ, NUMBA_THREADING_LAYER=layer)
     cmd = [sys.executable, os.path.abspath(__file__), "--_seedcal", json.dumps({"sets": sets, "steps": steps,
-                                                                                "threads": list(threads)})]
+                                                                                "threads": list(threads),
+                                                                                "repeats": repeats})]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0:
         raise RuntimeError(f"seedcal ({layer}) failed:\n" + "\n".join(out.stderr.strip().splitlines()[-8:]))
@@ -421,6 +435,9 @@ def _parser():
     ap.add_argument("--wave-fraction", type=float, default=0.12,
                     help="LIGGGHTS: solid fraction of the insertion box per wave (dem_core.export)")
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="timed runs of --steps each, one after the other, per code and core count: the fastest is "
+                         "reported (this machine's rates move between runs)")
     ap.add_argument("--layers", nargs="+", default=["tbb", "omp"])
     ap.add_argument("--angle", action="store_true", help="also compare the steady angles (costly)")
     ap.add_argument("--no-speed", action="store_true", help="skip the speed table (with --angle: angles only)")
@@ -455,8 +472,11 @@ def main(argv=None):
         return 0
     if args._seedcal:
         spec = json.loads(args._seedcal)
-        print(json.dumps(seedcal_timing(spec["sets"], spec["steps"], spec["threads"])))
+        print(json.dumps(seedcal_timing(spec["sets"], spec["steps"], spec["threads"], spec.get("repeats", 1))))
         return 0
+    if args.repeats < 1:
+        print(f"--repeats: {args.repeats} must be >= 1")
+        return 2
     if shutil.which("liggghts") is None or (max(args.ranks) > 1 and shutil.which("mpirun") is None):
         print("liggghts / mpirun not found: apt-get install -y liggghts openmpi-bin")
         return 2
@@ -470,16 +490,17 @@ def main(argv=None):
         lig = {}
         for r in args.ranks:
             res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction,
-                               segments=args.segments)
+                               segments=args.segments, repeats=args.repeats)
             lig[r] = res
             cpu = (f"; per CPU second {res['sphere_steps_per_cpu_s']:.4g}" if "sphere_steps_per_cpu_s" in res else "")
             print(f"{name:4s} {'LIGGGHTS':8s} {r:5d} {'mpi':9s} {res['atoms']:7d} {1e6 * res['case'].dt_s:8.3f} "
-                  f"{res['sphere_steps_per_s']:14.4g} {'':>16s}  (load {os.getloadavg()[0]:.1f}{cpu}; inserted "
+                  f"{res['sphere_steps_per_s']:14.4g} {'':>16s}  ({_spread(res['rates'])}load "
+                  f"{os.getloadavg()[0]:.1f}{cpu}; inserted "
                   f"{res['inserted']} of {res['case'].n_particles}{'' if res['same_count'] else ': NOT THE SAME CASE'}; "
                   f"{res['wall_s']:.0f} s in all)", flush=True)
             shutil.rmtree(res["folder"], ignore_errors=True)
         for layer in args.layers:
-            s = run_seedcal(cfg, args.steps, layer, threads=args.ranks)
+            s = run_seedcal(cfg, args.steps, layer, threads=args.ranks, repeats=args.repeats)
             for row in s["rows"]:
                 ref = lig.get(row["threads"])
                 ratio = row["sphere_steps_per_s"] / ref["sphere_steps_per_s"] if ref else float("nan")
@@ -490,7 +511,8 @@ def main(argv=None):
                           f"{row['sphere_steps_per_cpu_s'] / ref['sphere_steps_per_cpu_s']:.2f}", flush=True)
                 print(f"{name:4s} {'seedcal':8s} {row['threads']:5d} {row['layer'] if row['threads'] > 1 else layer:9s} "
                       f"{s['n_spheres']:7d} {1e6 * s['dt_s']:8.3f} {row['sphere_steps_per_s']:14.4g} {ratio:16.2f}"
-                      f"  (CPU {row['cpu_s'] / row['wall_s']:.2f} x wall, load {row['load']:.1f}; fill + spin-up "
+                      f"  ({_spread(row['rates'])}CPU {row['cpu_s'] / row['wall_s']:.2f} x wall, load "
+                      f"{row['load']:.1f}; fill + spin-up "
                       f"{s['fill_wall_s']:.0f} s)", flush=True)
             for p in s.get("profile", []):
                 print(f"{name:4s} seedcal profile, {layer}, {p['threads']} thread(s): {p['total_us']:.0f} us/step = "

@@ -572,13 +572,14 @@ def _insertion_plan(case, rb, gap, wave_fraction, settle_s) -> dict:
 
 
 def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, timing_steps=0,
-                  settle_s=0.3, wave_fraction=0.12, bed="insert") -> tuple:
+                  timing_runs=1, settle_s=0.3, wave_fraction=0.12, bed="insert") -> tuple:
     """(deck text, {auxiliary file name: text}, notes, phases) of the LIGGGHTS case of `case`.
 
     segments : facets of the cylinder (default: `_segments_for`); processors : "Px Py Pz" or
     None (LIGGGHTS's choice); dump : write the angle frames during the turning; timing_steps :
     an extra run of this many steps at full speed after the spin-up, before the frames (for
-    benchmarks: its "Loop time" line times it alone); settle_s : settling after the last
+    benchmarks: its "Loop time" line times it alone); timing_runs : how many such runs, one after
+    the other (a benchmark on a shared machine keeps the fastest); settle_s : settling after the last
     insertion wave, at least [s] (the fill lasts ``time.fill_s`` or longer); wave_fraction : solid
     fraction of the insertion box filled by one wave (more: fewer waves, but LIGGGHTS may place
     fewer than asked; it says so in its log); bed : "insert" (LIGGGHTS inserts the particles
@@ -593,6 +594,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         raise InputError(f"settle_s: {settle_s!r} must be >= 0 [s]")
     if isinstance(timing_steps, bool) or int(timing_steps) != timing_steps or timing_steps < 0:
         raise InputError(f"timing_steps: {timing_steps!r} must be a whole number >= 0")
+    if isinstance(timing_runs, bool) or int(timing_runs) != timing_runs or timing_runs < 1:
+        raise InputError(f"timing_runs: {timing_runs!r} must be a whole number >= 1")
     if bed not in ("insert", "seedcal"):
         raise InputError(f"bed: {bed!r} is not 'insert' or 'seedcal'")
     if bed == "seedcal" and case.particles.shape != "sphere":
@@ -748,8 +751,9 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     for m in meshes:
         w(f"fix turn_{m} all move/mesh mesh {m} rotate origin 0. 0. 0. axis {axis} period {_f(60.0 / drum.rpm)}")
     if timing_steps:
-        w(f"# timed run ({int(timing_steps)} steps at full speed)")
-        w(f"run {int(timing_steps)}")
+        w(f"# timed run(s) ({int(timing_runs)} x {int(timing_steps)} steps at full speed)")
+        for _ in range(int(timing_runs)):
+            w(f"run {int(timing_steps)}")
     if dump:
         w(f"# one frame every {st['frame_every']} steps ({_f(st['frame_every'] * case.dt_s)} s): x y z radius for "
           f"dem_core.angle")
@@ -774,6 +778,7 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
               f"insertion places the whole count at once)") + "; both count the angle series' time from the start "
              "of turning"]
     phases = {"fill": fill_steps, "spin_up": st["spin_up"], "timing": int(timing_steps),
+              "timing_runs": int(timing_runs) if timing_steps else 0,
               "turning": st["turning"] - st["spin_up"], "turning_starts_at": fill_steps}
     return "\n".join(L_) + "\n", aux, notes, phases
 

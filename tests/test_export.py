@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 
 from dem_core.export import (calibration_overrides, cylinder_stl, disc_stl, export, export_case,
-                             write_csv, write_liggghts)
+                             write_liggghts)
 from dem_core.presets import load_config
 from seedcal import data
 from seedcal.errors import InputError
@@ -259,3 +259,17 @@ def test_yade_script_runs(tmp_path):
     assert fr.n == 40 * t.n_spheres       # every clump's spheres
     assert np.array_equal(np.unique(fr.radii), np.unique(t.sphere_radius))
     assert "no rolling friction" in " ".join(res.notes)
+
+
+def test_liggghts_deck_repeats_the_timed_run_after_the_turning_starts():
+    from dem_core.export import liggghts_deck
+    case = export_case(load_config("smoke", sets=["particles.shape=sphere", "drum.length_m=0.03",
+                                                  "particles.count=20", *SHORT]))
+    deck, _, _, phases = liggghts_deck(case, dump=False, timing_steps=7, timing_runs=3)
+    lines = deck.splitlines()
+    turn = max(k for k, ln in enumerate(lines) if ln.startswith("fix turn_"))
+    assert [ln for ln in lines[turn:] if ln.startswith("run ")][:3] == ["run 7"] * 3
+    assert phases["timing"] == 7 and phases["timing_runs"] == 3
+    for bad in (0, 1.5, True):
+        with pytest.raises(InputError, match="timing_runs"):
+            liggghts_deck(case, dump=False, timing_steps=7, timing_runs=bad)

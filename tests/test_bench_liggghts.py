@@ -1,0 +1,36 @@
+"""benchmarks/bench_liggghts_drum.py's timings: several timed runs per code, the fastest kept,
+on a case small enough to run in seconds (LIGGGHTS itself where it is installed)."""
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import bench_liggghts_drum as B  # noqa: E402
+
+needs_liggghts = pytest.mark.skipif(shutil.which("liggghts") is None,
+                                    reason="LIGGGHTS not installed (apt-get install liggghts)")
+
+
+def _tiny_case():
+    # case a (4 mm spheres, periodic 40 mm slice), 60 spheres, a few steps per phase
+    return B.case_config("a", fill_s=0.002, spin_up_s=0.001, count=60)
+
+
+@needs_liggghts
+def test_liggghts_reports_each_timed_run_and_keeps_the_fastest():
+    res = B.run_liggghts(_tiny_case(), 1, 7, settle_s=0.0, repeats=3)
+    shutil.rmtree(res["folder"], ignore_errors=True)
+    assert res["atoms"] == 60 and len(res["rates"]) == 3
+    assert res["sphere_steps_per_s"] == max(res["rates"])
+    assert res["loop_s"] == pytest.approx(60 * 7 / max(res["rates"]), rel=1e-12)
+    # one rank: the CPU time of that same run, read from /proc around it
+    assert res["cpu_s"] > 0 and res["sphere_steps_per_cpu_s"] == pytest.approx(60 * 7 / res["cpu_s"])
+
+
+def test_seedcal_reports_each_timed_run_and_keeps_the_fastest():
+    out = B.seedcal_timing(B.config_sets(_tiny_case()), 5, [1], repeats=3)
+    (row,) = out["rows"]
+    assert out["n_spheres"] == 60 and len(row["rates"]) == 3
+    assert row["sphere_steps_per_s"] == pytest.approx(max(row["rates"]), rel=1e-12)
