@@ -14,8 +14,10 @@ with its end caps; (c) 8-sphere seeds and (d) 32-sphere seeds in the 40 mm perio
 
 Speed: each code fills its drum (seedcal: random insertion of the whole count, settling for
 ``--fill-s``; LIGGGHTS: insertion in waves, then settling: `dem_core.export`), spins it up
-over ``--spin-up-s``, and then ``--steps`` steps at full speed are timed (LIGGGHTS: the "Loop
-time" of that run alone; seedcal: `Engine.run` of those steps). LIGGGHTS runs with 1 and 2 MPI
+over ``--spin-up-s``, and then ``--steps`` steps at full speed are timed ``--repeats`` times, one
+run after the other (LIGGGHTS: the "Loop time" of each run alone; seedcal: `Engine.run` of those
+steps); the fastest run is reported, with the slowest and fastest rates (this VM's rates move
+between runs by up to half: the fastest is the least disturbed). LIGGGHTS runs with 1 and 2 MPI
 ranks (``mpirun -np``, a fill each); seedcal with 1 and 2 Numba threads in one process per
 threading layer (``--layers``, default tbb and omp; the bed is filled once per process, on one
 thread, the same bed for any thread count: seedcal is bitwise reproducible across thread
