@@ -16,8 +16,9 @@ Speed: each code fills its drum (seedcal: random insertion of the whole count, s
 ``--fill-s``; LIGGGHTS: insertion in waves, then settling: `dem_core.export`), spins it up
 over ``--spin-up-s``, and then ``--steps`` steps at full speed are timed ``--repeats`` times, one
 run after the other (LIGGGHTS: the "Loop time" of each run alone; seedcal: `Engine.run` of those
-steps); the fastest run is reported, with the slowest and fastest rates (this VM's rates move
-between runs by up to half: the fastest is the least disturbed). LIGGGHTS runs with 1 and 2 MPI
+steps); the fastest run is reported, with the slowest and fastest rates (on a shared machine the
+fastest is the least disturbed; rates move more between processes than between runs of one,
+docs/liggghts-comparison.md). LIGGGHTS runs with 1 and 2 MPI
 ranks (``mpirun -np``, a fill each); seedcal with 1 and 2 Numba threads in one process per
 threading layer (``--layers``, default tbb and omp; the bed is filled once per process, on one
 thread, the same bed for any thread count: seedcal is bitwise reproducible across thread
@@ -474,7 +475,7 @@ def main(argv=None):
         return 0
     if args._seedcal:
         spec = json.loads(args._seedcal)
-        print(json.dumps(seedcal_timing(spec["sets"], spec["steps"], spec["threads"], spec.get("repeats", 1))))
+        print(json.dumps(seedcal_timing(spec["sets"], spec["steps"], spec["threads"], spec["repeats"])))
         return 0
     if args.repeats < 1:
         print(f"--repeats: {args.repeats} must be >= 1")
