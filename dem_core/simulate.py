@@ -346,7 +346,9 @@ class _Progress:
 
 # ---------------------------------------------------------------------------------------------
 # checkpoints
-def _save_checkpoint(path, engine, run, cfg_hash):
+def _save_checkpoint(path, engine, run, cfg_hash, engine_wall_s=None):
+    """The run's state at `engine`'s step, atomically; engine_wall_s: the engine's wall time up to
+    here [s] (default ``run["engine_wall_s"]``, which the turning adds to only when it ends)."""
     from seedcal.atomic import atomic_path
     from seedcal.jsonio import dumps
     st = engine.state
@@ -357,7 +359,7 @@ def _save_checkpoint(path, engine, run, cfg_hash):
                   wall_omega=engine.walls.omega, step=np.array(engine.step),
                   frames=np.asarray(run["frames"], dtype=float).reshape(-1, 8),
                   overlap=np.array([run["ov_sum"], run["ov_n"], run["ov_max"]]),
-                  engine_wall_s=np.array(run["engine_wall_s"]))
+                  engine_wall_s=np.array(run["engine_wall_s"] if engine_wall_s is None else engine_wall_s))
     meta = {"version": _CHECKPOINT_VERSION, "config_hash": cfg_hash, "turn_step0": run["turn_step0"],
             "dt_s": engine.dt_s,
             "bed": run["bed"].to_dict(), "frame_errors": run["frame_errors"],
@@ -728,7 +730,9 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
             write_dump(eng, dump_steps[step])
             run["dumped"].add(step)
         if ck_steps and k > 0 and k % ck_steps == 0:
-            _save_checkpoint(ckpt_path, eng, run, cfg_hash)
+            # with the turning's wall time so far: a run resumed from here reports its
+            # sphere-steps per second over all its steps and all their time
+            _save_checkpoint(ckpt_path, eng, run, cfg_hash, run["engine_wall_s"] + time.perf_counter() - turn_t0)
         bar(eng.time_s, eng.time_s, "turning")
         if user_progress:
             user_progress(t_turn, eng.time_s, total_steps * dt)
@@ -747,11 +751,11 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         if start_png.exists():
             files["snapshot_start.png"] = start_png
     set_omega(engine.step)
-    t0 = time.perf_counter()
+    turn_t0 = time.perf_counter()
     try:
         engine.run(remaining, observers=[(base, observer)])
     finally:
-        run["engine_wall_s"] += time.perf_counter() - t0
+        run["engine_wall_s"] += time.perf_counter() - turn_t0
         bar.close()
 
     # ---- analysis

@@ -6,6 +6,7 @@ trend checks are in benchmarks/bench_presets.py and the validate-marked test at 
 """
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -110,6 +111,33 @@ def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path):
     assert a.shape == b.shape
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
     assert res.steps == full.steps
+
+
+def test_each_turning_checkpoint_carries_the_wall_time_so_far(tiny, tmp_path, monkeypatch):
+    # a run resumed from a checkpoint written while turning reports sphere-steps per second over
+    # all its steps: the checkpoint must hold the turning's wall time up to there, not only the fill's
+    import dem_core.simulate as S
+    cfg, _, _ = tiny
+    walls = []
+    save = S._save_checkpoint
+
+    def record(path, engine, run, cfg_hash, engine_wall_s=None):
+        save(path, engine, run, cfg_hash, engine_wall_s)
+        walls.append(float(np.load(path)["engine_wall_s"]))
+
+    monkeypatch.setattr(S, "_save_checkpoint", record)
+    slept = []
+
+    def slow(t_turn, done, total):
+        if t_turn > 0.12 and not slept:   # once, between the turning checkpoints at 0.1 and 0.2 s
+            time.sleep(0.3)
+            slept.append(t_turn)
+
+    simulate_drum(cfg, out_dir=tmp_path, progress=slow)
+    # the settled bed's checkpoint, then one every 0.1 s of turning
+    assert len(walls) >= 4 and slept
+    assert all(b > a for a, b in zip(walls, walls[1:]))
+    assert walls[2] - walls[1] >= 0.3
 
 
 def test_a_run_killed_in_its_spin_up_resumes_from_the_settled_bed(tiny, tmp_path):
