@@ -20,13 +20,14 @@ def _tiny_case():
 
 @needs_liggghts
 def test_liggghts_reports_each_timed_run_and_keeps_the_fastest():
-    res = B.run_liggghts(_tiny_case(), 1, 7, settle_s=0.0, repeats=3)
+    # enough steps for a run to take several of /proc's CPU clock ticks (10 ms)
+    res = B.run_liggghts(_tiny_case(), 1, 3000, settle_s=0.0, repeats=3)
     shutil.rmtree(res["folder"], ignore_errors=True)
     assert res["atoms"] == 60 and len(res["rates"]) == 3
     assert res["sphere_steps_per_s"] == max(res["rates"])
-    assert res["loop_s"] == pytest.approx(60 * 7 / max(res["rates"]), rel=1e-12)
+    assert res["loop_s"] == pytest.approx(60 * 3000 / max(res["rates"]), rel=1e-12)
     # one rank: the CPU time of that same run, read from /proc around it
-    assert res["cpu_s"] > 0 and res["sphere_steps_per_cpu_s"] == pytest.approx(60 * 7 / res["cpu_s"])
+    assert res["cpu_s"] > 0 and res["sphere_steps_per_cpu_s"] == pytest.approx(60 * 3000 / res["cpu_s"])
 
 
 def test_seedcal_reports_each_timed_run_and_keeps_the_fastest():
