@@ -5,7 +5,9 @@ struct of arrays (float64 C-contiguous, int32 indices; `dem_core.state`: body_po
 (w,x,y,z body -> world)/angvel (WORLD frame)/mass/inertia (principal)/material/bound, CSR
 body_first, spheres contiguous per body); sphere pairs i < j of different bodies as a sorted
 (m,2) int32 list with (m,3) tangential history aligned to it, carried across rebuilds by
-merging the sorted keys (`dem_core.neighbours`); pair kernels with n from j to i, delta > 0
+merging the sorted keys (`dem_core.neighbours`), and each pair's R* and m* made at every
+build (`dem_core.forces.pair_constants`: the state's radii and masses are fixed for an engine's
+life); pair kernels with n from j to i, delta > 0
 touching, v_rel = v_i - v_j at the contact point, force returned ON i; each body sums its own
 contacts in pair order (`dem_core.forces`), so results are bitwise identical for any thread
 count; walls of `dem_core.walls` (dense sphere-wall history); material and pair tables of
@@ -81,7 +83,7 @@ from dem_core.contact.hertz_mindlin import LIMIT_TOTAL_FORCE, LIMIT_TRUNCATE_SPR
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
-from dem_core.forces import CROSS_COLUMNS, _forces
+from dem_core.forces import CROSS_COLUMNS, _forces, pair_constants
 from dem_core.rigid_body import _move_body, _wrap_bodies
 from dem_core.state import State
 from dem_core.timestep import check_time_step, recommend_time_step
@@ -217,8 +219,8 @@ def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_qua
 def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
              body_pos, body_vel, body_quat, body_angvel, body_mass, body_inertia,
              body_material, body_first, sphere_body, sphere_local, sphere_pos, sphere_radius,
-             ref_pos, pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
-             cross_body_first, cross_body, cross_out,
+             ref_pos, pairs, pair_hist, pair_overlap, pair_const, own_bodies, own_first, cross,
+             cross_first, cross_body_first, cross_body, cross_out,
              wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
              wall_origin, wall_material, wall_hist, wall_near,
              e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
@@ -252,8 +254,8 @@ def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
         move_dt = 0.0 if last else dt
         far = _forces(dt, h, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
                       body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
-                      pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
-                      cross_body_first, cross_body, cross_out,
+                      pairs, pair_hist, pair_overlap, pair_const, own_bodies, own_first, cross,
+                      cross_first, cross_body_first, cross_body, cross_out,
                       wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
                       wall_origin, wall_material, wall_hist, wall_near,
                       e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
@@ -434,6 +436,8 @@ class Engine:
         self.neighbour_list = nl
         self.pairs = nl.pairs
         self.pair_overlap = np.zeros(nl.n_pairs)
+        st = self.state
+        self.pair_const = pair_constants(nl.pairs, st.sphere_body, st.sphere_radius, st.body_mass)
         self.pair_owners = None   # made by _owners() for the thread count that runs
         self.ref_pos = nl.ref_pos
         self._list_walls(0.5 * self.skin_m)
@@ -486,7 +490,7 @@ class Engine:
         return (st.body_pos, st.body_vel, st.body_quat, st.body_angvel, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body,
                 st.sphere_local, st.sphere_pos, st.sphere_radius, self.ref_pos,
-                self.pairs, self.pair_history, self.pair_overlap, *owners.arrays(),
+                self.pairs, self.pair_history, self.pair_overlap, self.pair_const, *owners.arrays(),
                 self.cross_out, w.kind, w.point, w.normal, w.radius,
                 w.velocity, w.omega, w.origin, w.material, self.wall_history, self.wall_near,
                 it.E_eff, it.G_eff, it.beta, it.static_friction,
@@ -501,7 +505,7 @@ class Engine:
         _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod,
                 st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
                 st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
-                st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap,
+                st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap, self.pair_const,
                 *owners.arrays(), self.cross_out, w.kind, w.point,
                 w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history,
                 self.wall_near, it.E_eff, it.G_eff, it.beta,

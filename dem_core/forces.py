@@ -12,7 +12,7 @@ One call of `_forces` does, in this order:
    ``X_bj + s e_z``; s = 0 when not periodic), the relative surface velocity at c
    ``v_rel = (v_bi + w_bi x (c - X_bi)) - (v_bj + w_bj x (c - X_bj))``, the Hertz-Mindlin kernel
    (`dem_core.contact.hertz_mindlin`) with R* from the two spheres and m* from the two WHOLE
-   bodies, the tangential history updated in place (each pair owns its row, so no race), the
+   bodies (both made once per neighbour-list build, `pair_constants`), the tangential history updated in place (each pair owns its row, so no race), the
    overlap ``pair_overlap[k]`` (delta [m], 0 when not touching), and what the pair gives each of
    its two bodies (F on i and -F on j; torques ``(c - X_b) x F`` about each body's centre of
    mass plus the rolling-friction torque of each side, `dem_core.contact.rolling`, EDEM
@@ -65,13 +65,15 @@ from dem_core.rigid_body import _kick_body, _move_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
 
-__all__ = ["compute_forces", "CROSS_COLUMNS"]
+__all__ = ["compute_forces", "pair_constants", "CROSS_COLUMNS", "PAIR_CONSTANT_COLUMNS"]
 
 # cross_out (c, CROSS_COLUMNS), one row per crossing pair of `neighbours.pair_owners`, written
 # only while the pair touches (its pair_overlap > 0 says the row is current): F on body i (0:3;
 # -F on j), delta / smaller radius (3), torque on body i (4:7), torque on body j (8:11);
 # 7 and 11 pad
 CROSS_COLUMNS = 12
+# pair_constants' columns: R* [m], m* [kg], 1 / min(r_i, r_j) [1/m]
+PAIR_CONSTANT_COLUMNS = 3
 
 
 @jit(inline="always", **JIT)
@@ -100,12 +102,31 @@ def _rolling_torques(model, mu_r, fn, fn_el, nx, ny, nz, wix, wiy, wiz, wjx, wjy
     return tix, tiy, tiz, tjx, tjy, tjz
 
 
+@jit(**JIT)
+def pair_constants(pairs, sphere_body, sphere_radius, body_mass):
+    """The step-invariant inputs of each listed pair's law, (m, PAIR_CONSTANT_COLUMNS): R* =
+    r_i r_j / (r_i + r_j) [m], m* = m_bi m_bj / (m_bi + m_bj) of the two whole bodies [kg], and
+    1 / min(r_i, r_j) [1/m] (for the relative overlap). Made once per neighbour-list build, so
+    that the force loop does not repeat three divisions per touching pair each step; the same
+    expressions as it computed before, so the same bits."""
+    out = np.empty((pairs.shape[0], PAIR_CONSTANT_COLUMNS))
+    for k in range(pairs.shape[0]):
+        ri = sphere_radius[pairs[k, 0]]
+        rj = sphere_radius[pairs[k, 1]]
+        mi = body_mass[sphere_body[pairs[k, 0]]]
+        mj = body_mass[sphere_body[pairs[k, 1]]]
+        out[k, 0] = ri * rj / (ri + rj)
+        out[k, 1] = mi * mj / (mi + mj)
+        out[k, 2] = 1.0 / min(ri, rj)
+    return out
+
+
 @jit(inline="always", **JIT)
 def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-                  sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+                  sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap, pair_const,
                   e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model):
     """Pair k of the list: its contact law, history (in place) and overlap delta [m] into
-    pair_overlap[k] (0 when not touching); returns (touching, F on body i (3), torque on body i
+    pair_overlap[k] (0 when not touching), R* and m* from its row of `pair_constants`; returns (touching, F on body i (3), torque on body i
     (3), torque on body j (3), delta / smaller radius), F on j being -F."""
     i = pairs[k, 0]
     j = pairs[k, 1]
@@ -162,8 +183,8 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     vz = (body_vel[bi, 2] + wix * aiy - wiy * aix) - (body_vel[bj, 2] + wjx * ajy - wjy * ajx)
     mi = body_material[bi]
     mj = body_material[bj]
-    r_eff = ri * rj / reach
-    m_eff = body_mass[bi] * body_mass[bj] / (body_mass[bi] + body_mass[bj])
+    r_eff = pair_const[k, 0]
+    m_eff = pair_const[k, 1]
     fx, fy, fz, sx, sy, sz, fn, fn_el, sliding = hertz_mindlin(
         delta, nx, ny, nz, vx, vy, vz, pair_hist[k, 0], pair_hist[k, 1], pair_hist[k, 2],
         dt, e_eff[mi, mj], g_eff[mi, mj], r_eff, m_eff, beta[mi, mj], mu_s[mi, mj],
@@ -179,7 +200,7 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     return (True, fx, fy, fz,
             aiy * fz - aiz * fy + tix, aiz * fx - aix * fz + tiy, aix * fy - aiy * fx + tiz,
             -(ajy * fz - ajz * fy) + tjx, -(ajz * fx - ajx * fz) + tjy, -(ajx * fy - ajy * fx) + tjz,
-            delta / min(ri, rj))
+            delta * pair_const[k, 2])
 
 
 @jit(**PARALLEL_JIT)
@@ -187,7 +208,7 @@ def _forces(dt, kick_h, gx, gy, gz, period,
             body_pos, body_vel, body_angvel, body_quat, body_mass, body_inertia,
             body_material, body_first,
             sphere_body, sphere_pos, sphere_radius,
-            pairs, pair_hist, pair_overlap, own_bodies, own_first, cross, cross_first,
+            pairs, pair_hist, pair_overlap, pair_const, own_bodies, own_first, cross, cross_first,
             cross_body_first, cross_body, cross_out,
             wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
             wall_origin, wall_material, wall_hist, wall_near,
@@ -206,7 +227,7 @@ def _forces(dt, kick_h, gx, gy, gz, period,
         for c in prange(cross.shape[0]):
             touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
                 cross[c], dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap, pair_const,
                 e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
             if touch:   # else pair_overlap says so, and the row is not read
                 cross_out[c, 0] = fx
@@ -272,7 +293,7 @@ def _forces(dt, kick_h, gx, gy, gz, period,
                 continue
             touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, rel = _pair_contact(
                 k, dt, period, body_pos, body_vel, body_angvel, body_mass, body_material,
-                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap,
+                sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap, pair_const,
                 e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model)
             if not touch:
                 continue
@@ -422,13 +443,14 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     contacts = np.zeros(nb, dtype=np.int32)
     overlap = np.zeros(nb)
     pair_overlap = np.zeros(pairs.shape[0])
+    pair_const = pair_constants(pairs, state.sphere_body, state.sphere_radius, state.body_mass)
     cross_out = np.zeros((pair_index.cross.shape[0], CROSS_COLUMNS))
     g = np.asarray(gravity, dtype=float)
     _forces(float(dt), 0.0, g[0], g[1], g[2],
             neighbours.kernel_period(period),
             state.body_pos, state.body_vel, state.body_angvel, state.body_quat,
             state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
-            state.sphere_radius, pairs, pair_history, pair_overlap, *pair_index.arrays(), cross_out,
+            state.sphere_radius, pairs, pair_history, pair_overlap, pair_const, *pair_index.arrays(), cross_out,
             walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
             walls.origin, walls.material, wall_history, np.ones((ns, walls.n), dtype=np.bool_),
             interactions.E_eff, interactions.G_eff, interactions.beta,

@@ -201,6 +201,17 @@ def test_force_loop_gives_the_same_bits_for_any_split_between_threads(period):
             assert a.tobytes() == b.tobytes()
 
 
+def test_pair_constants_of_two_spheres_in_two_bodies():
+    # spheres of 1 and 3 mm in bodies of 0.02 and 0.06 g: R* = 1*3/4 mm, m* = 0.02*0.06/0.08 g
+    tpl = [RigidTemplate(np.zeros((1, 3)), np.array([1e-3]), 2e-5, np.full(3, 1e-11)),
+           RigidTemplate(np.zeros((1, 3)), np.array([3e-3]), 6e-5, np.full(3, 1e-10))]
+    st = build_state(tpl, np.array([[0.0, 0, 0], [0.0, 0, 3.9e-3]]), body_template=[0, 1], materials=0)
+    const = FL.pair_constants(np.array([[0, 1]], dtype=np.int32), st.sphere_body, st.sphere_radius,
+                              st.body_mass)
+    assert const.shape == (1, FL.PAIR_CONSTANT_COLUMNS)
+    np.testing.assert_allclose(const[0], [0.75e-3, 1.5e-5, 1e3], rtol=1e-15)
+
+
 def test_force_loop_newton_third_law_without_walls_and_gravity():
     # internal forces only: total force is zero and total torque about the origin is the sum of
     # the rolling torques (EDEM standard is not equal and opposite); with mu_r = 0 it is zero
@@ -407,6 +418,9 @@ def test_results_identical_for_thread_counts_and_neighbour_skins():
         # the pair stage is split between the threads that ran, and only then are there
         # crossing pairs, each with its row in the buffer
         assert eng.pair_owners.n_owners == threads
+        # each pair's R*, m* belong to the list now in use, after all those rebuilds
+        assert np.array_equal(eng.pair_const, FL.pair_constants(eng.pairs, st.sphere_body,
+                                                                st.sphere_radius, st.body_mass))
         assert eng.cross_out.shape[0] == eng.pair_owners.cross.shape[0]
         assert (eng.cross_out.shape[0] > 0) == (threads > 1)
     assert finals[0][3] > 200                 # many contacts happened, not a free fall
