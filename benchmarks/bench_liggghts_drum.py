@@ -14,16 +14,21 @@ with its end caps; (c) 8-sphere seeds and (d) 32-sphere seeds in the 40 mm perio
 
 Speed: each code fills its drum (seedcal: random insertion of the whole count, settling for
 ``--fill-s``; LIGGGHTS: insertion in waves, then settling: `dem_core.export`), spins it up
-over ``--spin-up-s``, and then ``--steps`` steps at full speed are timed ``--repeats`` times, one
-run after the other (LIGGGHTS: the "Loop time" of each run alone; seedcal: `Engine.run` of those
-steps); the fastest run is reported, with the slowest and fastest rates (on a shared machine the
-fastest is the least disturbed; rates move more between processes than between runs of one,
-docs/liggghts-comparison.md). LIGGGHTS runs with 1 and 2 MPI
-ranks (``mpirun -np``, a fill each); seedcal with 1 and 2 Numba threads in one process per
-threading layer (``--layers``, default tbb and omp; the bed is filled once per process, on one
-thread, the same bed for any thread count: seedcal is bitwise reproducible across thread
-counts). Printed: sphere-steps per second for each and the ratio seedcal / LIGGGHTS at the
-same core count.
+over ``--spin-up-s``, and then ``--steps`` steps at full speed are timed ``--repeats`` times
+(LIGGGHTS: the "Loop time" of each run alone; seedcal: `Engine.run` of those steps). By default
+the two codes' runs alternate: seedcal's bed is filled first, in a process that then waits
+(`SeedcalWorker`); LIGGGHTS fills its own and, after each timed run, waits in a pause of its deck
+(``shell``) while the benchmark stops all its processes and has seedcal time one run. Each pair
+of runs thus sees the machine in the same minute, and the median of the pairs' ratios is printed
+beside the ratio of the fastest runs: on this shared VM a code's rate moves by up to 30 % (once
+1.9x) between processes minutes apart, but much less between two runs seconds apart
+(docs/liggghts-comparison.md). ``--blocks`` times all of LIGGGHTS's runs first and then all of
+seedcal's, each in one process, as before. LIGGGHTS runs with 1 and 2 MPI ranks (``mpirun -np``,
+a fill each); seedcal with 1 and 2 Numba threads in one process per threading layer
+(``--layers``, default tbb and omp; the bed is filled once per process, on one thread, the same
+bed for any thread count: seedcal is bitwise reproducible across thread counts). Printed:
+sphere-steps per second for each (the fastest of its runs, with the slowest and fastest rates)
+and the ratio seedcal / LIGGGHTS at the same core count.
 
 Angle (``--angle``, case (a) by default): both codes run ``--angle-s`` of turning; LIGGGHTS
 dumps a frame every ``angle.frame_every_s``; both series go through the same estimator
@@ -60,9 +65,11 @@ import os
 import re
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -113,18 +120,34 @@ def _mpi(ranks):
     return cmd
 
 
+# LIGGGHTS stops here after its timed run k (the deck's ``shell sh pause.sh k``, run by rank 0) and
+# waits until the benchmark lets it go on; the benchmark stops LIGGGHTS's whole process tree
+# meanwhile (the other MPI ranks would otherwise spin in their next collective)
+PAUSE_SCRIPT = """touch paused_$1
+while [ ! -e go_$1 ]; do sleep 0.01; done
+"""
+
+
 def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, settle_s=0.3, wave_fraction=0.12,
-                 bed="insert", segments=None, repeats=1):
+                 bed="insert", segments=None, repeats=1, between=None):
     """Run the exported deck; returns {loop_s of the fastest of `repeats` timed runs (one after the
-    other in the same process) and every run's rate, atoms, wall_s, folder}."""
+    other in the same process) and every run's rate, atoms, wall_s, folder}.
+
+    between : a function of k (1, 2, ...) called after LIGGGHTS's timed run k with all its
+    processes stopped (SIGSTOP), before its next run starts: the other code's run k is timed there,
+    so that each pair of runs shares the machine's state of the moment; its results are returned
+    as ``between``."""
     from dem_core.export import export_case, write_liggghts
     case = export_case(cfg)
     work = keep or tempfile.mkdtemp(prefix="bench_liggghts_drum_")
     procs = None
     if ranks > 1:  # split along x for a slice, along the axis for a long drum
         procs = f"{ranks} 1 1" if case.drum.periodic or case.drum.length < 0.1 else f"1 1 {ranks}"
+    if between is not None:
+        Path(work, "pause.sh").write_text(PAUSE_SCRIPT)
     exp = write_liggghts(case, work, processors=procs, dump=dump, timing_steps=0 if dump else steps,
-                         timing_runs=repeats, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments)
+                         timing_runs=repeats, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments,
+                         after_each_run=None if between is None else "shell sh pause.sh {k}")
     t0 = time.perf_counter()
     # one rank: the CPU time of each timed run too (utime + stime of the process, read from /proc when
     # LIGGGHTS announces a run and when it reports its loop time): robust to a loaded machine
@@ -132,11 +155,39 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     proc = subprocess.Popen(line_buffered + _mpi(ranks) + [shutil.which("liggghts"), "-in", "in.drum", "-log", "log.drum"],
                             cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace")
     lines, cpu_marks = [], []   # CPU time at each run's start and end (one rank)
-    for line in proc.stdout:
-        lines.append(line)
-        if ranks == 1 and (line.startswith("Setting up run") or line.startswith("Loop time")):
-            cpu_marks.append(_cpu_s(proc.pid))
-    proc.wait(timeout=timeout)
+
+    def read():
+        for line in proc.stdout:
+            lines.append(line)
+            if ranks == 1 and (line.startswith("Setting up run") or line.startswith("Loop time")):
+                cpu_marks.append(_cpu_s(proc.pid))
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    paired = []
+    try:
+        for k in range(1, repeats + 1 if between is not None else 1):
+            paused = Path(work, f"paused_{k}")
+            while not paused.exists():
+                if proc.poll() is not None:
+                    break
+                if time.perf_counter() - t0 > timeout:
+                    raise subprocess.TimeoutExpired(proc.args, timeout)
+                time.sleep(0.01)
+            else:
+                tree = _process_tree(proc.pid)
+                _signal_all(tree, signal.SIGSTOP)
+                try:
+                    paired.append(between(k))
+                finally:
+                    _signal_all(tree, signal.SIGCONT)
+                    Path(work, f"go_{k}").touch()
+                continue
+            break   # LIGGGHTS ended before its pause: its output says why
+        proc.wait(timeout=max(1.0, timeout - (time.perf_counter() - t0)))
+    except BaseException:
+        _signal_all(_process_tree(proc.pid), signal.SIGKILL)
+        raise
+    reader.join()
     wall = time.perf_counter() - t0
     text = "".join(lines)
     if proc.returncode != 0 or "ERROR" in text:
@@ -146,7 +197,8 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
     placed = re.findall(r"seedcal: inserted (\S+) of (\d+) particles", text)
     inserted = int(float(placed[-1][0])) if placed else None
     res = {"ranks": ranks, "wall_s": wall, "atoms": int(loops[-1][3]), "folder": work, "case": case,
-           "phases": exp.phases, "inserted": inserted, "same_count": inserted == case.n_particles}
+           "phases": exp.phases, "inserted": inserted, "same_count": inserted == case.n_particles,
+           "between": paired}
     if not dump:
         # the runs after the spin-up (the deck's last run is one frame)
         timed = loops[-1 - repeats:-1]
@@ -162,6 +214,32 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
                 res["cpu_s"] = cpu
                 res["sphere_steps_per_cpu_s"] = atoms * steps / cpu
     return res
+
+
+def _process_tree(pid):
+    """pid and all its descendants (Linux /proc): mpirun starts its ranks in process groups of
+    their own, so stopping mpirun's group would leave them running."""
+    children = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:   # ended meanwhile
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    tree, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        tree.append(p)
+        todo += children.get(p, [])
+    return tree
+
+
+def _signal_all(pids, sig):
+    for p in pids:
+        try:
+            os.kill(p, sig)
+        except ProcessLookupError:
+            pass
 
 
 def _spread(rates):
@@ -216,30 +294,100 @@ def filled_engine(cfg_sets):
     return eng, ecfg, time.perf_counter() - t0
 
 
+def _timed_run(eng, ecfg, threads, steps):
+    """(wall s, CPU s) of `steps` steps of `eng` on `threads` threads (after 20 untimed steps when
+    the thread count changes: first touches, the thread pool's start)."""
+    from dataclasses import replace
+    if eng.config.threads != threads:
+        eng.config = replace(ecfg, threads=threads)
+        eng.run(20)
+    c1, t1 = time.process_time(), time.perf_counter()
+    eng.run(steps)
+    return time.perf_counter() - t1, time.process_time() - c1
+
+
+def _timing_row(state, steps, threads, runs):
+    """The fastest of `runs` [(wall s, CPU s)], with every run's rate."""
+    import numba
+    wall, cpu = min(runs)
+    return {"threads": threads, "wall_s": wall, "cpu_s": cpu, "load": os.getloadavg()[0],
+            "sphere_steps_per_s": state.n_spheres * steps / wall,
+            "sphere_steps_per_cpu_s": state.n_spheres * steps / cpu,
+            "rates": [state.n_spheres * steps / w for w, _ in runs],
+            "layer": numba.threading_layer() if threads > 1 else "serial"}
+
+
+def _bed_facts(eng, fill_wall):
+    st = eng.state
+    return {"n_spheres": st.n_spheres, "n_bodies": st.n_bodies, "dt_s": eng.dt_s, "fill_wall_s": fill_wall}
+
+
 def seedcal_timing(cfg_sets, steps, threads, repeats=1):
     """Fill, spin up, then time `steps` steps `repeats` times for each thread count (this
     process's layer); the fastest run is reported, with every run's rate."""
-    import numba
-    from dataclasses import replace
     eng, ecfg, fill_wall = filled_engine(cfg_sets)
-    state = eng.state
-    rows = []
-    for th in threads:
-        eng.config = replace(ecfg, threads=th)
-        eng.run(20)                    # first touches, thread pool start
-        runs = []
-        for _ in range(repeats):
-            c1, t1 = time.process_time(), time.perf_counter()
-            eng.run(steps)
-            runs.append((time.perf_counter() - t1, time.process_time() - c1))
-        wall, cpu = min(runs)
-        rows.append({"threads": th, "wall_s": wall, "cpu_s": cpu, "load": os.getloadavg()[0],
-                     "sphere_steps_per_s": state.n_spheres * steps / wall,
-                     "sphere_steps_per_cpu_s": state.n_spheres * steps / cpu,
-                     "rates": [state.n_spheres * steps / w for w, _ in runs],
-                     "layer": numba.threading_layer() if th > 1 else "serial"})
-    return {"n_spheres": state.n_spheres, "n_bodies": state.n_bodies, "dt_s": eng.dt_s, "fill_wall_s": fill_wall,
-            "rows": rows, "profile": profile(eng, steps, threads)}
+    rows = [_timing_row(eng.state, steps, th, [_timed_run(eng, ecfg, th, steps) for _ in range(repeats)])
+            for th in threads]
+    return {**_bed_facts(eng, fill_wall), "rows": rows, "profile": profile(eng, steps, threads)}
+
+
+def seedcal_worker(cfg_sets, steps):
+    """The process behind `SeedcalWorker`: fill and spin up, print the bed's facts (one JSON line),
+    then answer each line of stdin: ``run THREADS`` -> {wall_s, cpu_s} of one timed run;
+    ``row THREADS`` -> the `_timing_row` of the runs so far on that many threads; ``profile
+    THREADS ...``; ``quit``. Between two commands it only waits on its stdin."""
+    eng, ecfg, fill_wall = filled_engine(cfg_sets)
+    print(json.dumps(_bed_facts(eng, fill_wall)), flush=True)
+    runs = {}
+    for line in sys.stdin:
+        cmd, *arg = line.split()
+        threads = [int(a) for a in arg]
+        if cmd == "run":
+            wall, cpu = _timed_run(eng, ecfg, threads[0], steps)
+            runs.setdefault(threads[0], []).append((wall, cpu))
+            out = {"wall_s": wall, "cpu_s": cpu, "sphere_steps_per_s": eng.state.n_spheres * steps / wall}
+        elif cmd == "row":
+            out = _timing_row(eng.state, steps, threads[0], runs[threads[0]])
+        elif cmd == "profile":
+            out = profile(eng, steps, threads)
+        else:
+            return
+        print(json.dumps(out), flush=True)
+
+
+class SeedcalWorker:
+    """seedcal's bed in a process of its own (its own Numba threading layer), filled once, that
+    times one run of `steps` steps each time it is asked (`run`): the paired timing of `main`
+    asks it between two of LIGGGHTS's timed runs."""
+
+    def __init__(self, cfg, steps, layer, timeout=3600):
+        env = dict(os.environ, NUMBA_THREADING_LAYER=layer)
+        cmd = [sys.executable, os.path.abspath(__file__), "--_seedcal_worker",
+               json.dumps({"sets": config_sets(cfg), "steps": steps})]
+        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+        self.facts = self._answer()
+
+    def _answer(self):
+        line = self.proc.stdout.readline()
+        if not line:
+            self.proc.wait()
+            raise RuntimeError("seedcal worker failed:\n" + "\n".join(self.proc.stderr.read().strip().splitlines()[-8:]))
+        return json.loads(line)
+
+    def ask(self, *words):
+        self.proc.stdin.write(" ".join(map(str, words)) + "\n")
+        self.proc.stdin.flush()
+        return self._answer()
+
+    def run(self, threads):
+        return self.ask("run", threads)
+
+    def close(self):
+        if self.proc.poll() is None:
+            self.proc.stdin.write("quit\n")
+            self.proc.stdin.close()
+            self.proc.wait(timeout=60)
 
 
 def profile(eng, steps, threads, calls=20):
@@ -464,8 +612,88 @@ def _parser():
                     help="a configuration setting for both codes on top of the case (repeatable, as "
                          "seedcal simulate --set): e.g. pairs.seed-304.static_friction=0.8 for a bed that "
                          "the wall drags along instead of letting it slip")
+    ap.add_argument("--blocks", action="store_true",
+                    help="time all of LIGGGHTS's runs, then all of seedcal's (one process each), instead of "
+                         "pairs: each LIGGGHTS run followed by a seedcal run while LIGGGHTS is stopped")
     ap.add_argument("--_seedcal", help=argparse.SUPPRESS)
+    ap.add_argument("--_seedcal_worker", help=argparse.SUPPRESS)
     return ap
+
+
+def _liggghts_line(name, r, res):
+    cpu = (f"; per CPU second {res['sphere_steps_per_cpu_s']:.4g}" if "sphere_steps_per_cpu_s" in res else "")
+    print(f"{name:4s} {'LIGGGHTS':8s} {r:5d} {'mpi':9s} {res['atoms']:7d} {1e6 * res['case'].dt_s:8.3f} "
+          f"{res['sphere_steps_per_s']:14.4g} {'':>16s}  ({_spread(res['rates'])}load "
+          f"{os.getloadavg()[0]:.1f}{cpu}; inserted "
+          f"{res['inserted']} of {res['case'].n_particles}{'' if res['same_count'] else ': NOT THE SAME CASE'}; "
+          f"{res['wall_s']:.0f} s in all)", flush=True)
+
+
+def _seedcal_lines(name, layer, facts, row, ref):
+    """seedcal's row and its ratio to LIGGGHTS's `ref` (same core count; None: not run)."""
+    ratio = row["sphere_steps_per_s"] / ref["sphere_steps_per_s"] if ref else float("nan")
+    if row["threads"] == 1 and ref and "sphere_steps_per_cpu_s" in ref:
+        print(f"{name:4s} per CPU second (1 core): seedcal {row['sphere_steps_per_cpu_s']:.4g}, LIGGGHTS "
+              f"{ref['sphere_steps_per_cpu_s']:.4g}, ratio "
+              f"{row['sphere_steps_per_cpu_s'] / ref['sphere_steps_per_cpu_s']:.2f}", flush=True)
+    print(f"{name:4s} {'seedcal':8s} {row['threads']:5d} {row['layer'] if row['threads'] > 1 else layer:9s} "
+          f"{facts['n_spheres']:7d} {1e6 * facts['dt_s']:8.3f} {row['sphere_steps_per_s']:14.4g} {ratio:16.2f}"
+          f"  ({_spread(row['rates'])}CPU {row['cpu_s'] / row['wall_s']:.2f} x wall, load "
+          f"{row['load']:.1f}; fill + spin-up "
+          f"{facts['fill_wall_s']:.0f} s)", flush=True)
+
+
+def _profile_lines(name, layer, prof, steps):
+    for p in prof:
+        print(f"{name:4s} seedcal profile, {layer}, {p['threads']} thread(s): {p['total_us']:.0f} us/step = "
+              f"forces {p['forces_us']:.0f} ({100 * p['forces_us'] / p['total_us']:.0f} %) + neighbour "
+              f"rebuilds {p['neighbours_us']:.0f} ({p['rebuilds']} in {steps} steps) + integration "
+              f"and the rest {p['rest_us']:.0f}", flush=True)
+
+
+def paired_ratios(liggghts_rates, seedcal_rates):
+    """seedcal / LIGGGHTS of each pair of runs timed one right after the other, and their median."""
+    ratios = [s / g for s, g in zip(seedcal_rates, liggghts_rates, strict=True)]
+    return ratios, float(np.median(ratios))
+
+
+def speed_blocks(name, cfg, args):
+    """`--blocks`: LIGGGHTS's timed runs for each rank count, then seedcal's, each code in its own
+    process, and the ratio of the fastest runs."""
+    lig = {}
+    for r in args.ranks:
+        res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction,
+                           segments=args.segments, repeats=args.repeats)
+        lig[r] = res
+        _liggghts_line(name, r, res)
+        shutil.rmtree(res["folder"], ignore_errors=True)
+    for layer in args.layers:
+        s = run_seedcal(cfg, args.steps, layer, threads=args.ranks, repeats=args.repeats)
+        for row in s["rows"]:
+            _seedcal_lines(name, layer, s, row, lig.get(row["threads"]))
+        _profile_lines(name, layer, s.get("profile", []), args.steps)
+
+
+def speed_paired(name, cfg, args):
+    """The default: seedcal's bed is filled first (in a `SeedcalWorker`); then for each core count,
+    LIGGGHTS fills its own and runs its timed runs, and after each of them, with LIGGGHTS stopped,
+    seedcal times a run of its own. Each pair of runs sees the machine as it is at that moment,
+    so their ratio does not carry the minutes-long swings of a shared machine between the two."""
+    for layer in args.layers:
+        worker = SeedcalWorker(cfg, args.steps, layer)
+        try:
+            for r in args.ranks:
+                res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction,
+                                   segments=args.segments, repeats=args.repeats, between=lambda k: worker.run(r))
+                shutil.rmtree(res["folder"], ignore_errors=True)
+                _liggghts_line(name, r, res)
+                _seedcal_lines(name, layer, worker.facts, worker.ask("row", r), res)
+                ratios, median = paired_ratios(res["rates"], [b["sphere_steps_per_s"] for b in res["between"]])
+                print(f"{name:4s} paired runs, {r} core(s), {layer}: seedcal/LIGGGHTS "
+                      f"{' '.join(f'{q:.2f}' for q in ratios)}, median {median:.2f}", flush=True)
+            _profile_lines(name, layer, worker.ask("profile", *args.ranks), args.steps)
+        finally:
+            worker.close()
 
 
 def main(argv=None):
@@ -477,6 +705,10 @@ def main(argv=None):
         spec = json.loads(args._seedcal)
         print(json.dumps(seedcal_timing(spec["sets"], spec["steps"], spec["threads"], spec["repeats"])))
         return 0
+    if args._seedcal_worker:
+        spec = json.loads(args._seedcal_worker)
+        seedcal_worker(spec["sets"], spec["steps"])
+        return 0
     if args.repeats < 1:
         print(f"--repeats: {args.repeats} must be >= 1")
         return 2
@@ -487,41 +719,9 @@ def main(argv=None):
     print("machine:", describe())
     print(f"{'case':4s} {'code':8s} {'cores':>5s} {'layer':9s} {'spheres':>7s} {'dt [us]':>8s} "
           f"{'sphere-steps/s':>14s} {'seedcal/LIGGGHTS':>16s}")
-    summary = []
     for name in ([] if args.no_speed else args.cases):
         cfg = case_config(name, args.fill_s, args.spin_up_s, extra=args.sets)
-        lig = {}
-        for r in args.ranks:
-            res = run_liggghts(cfg, r, args.steps, settle_s=args.settle_s, wave_fraction=args.wave_fraction,
-                               segments=args.segments, repeats=args.repeats)
-            lig[r] = res
-            cpu = (f"; per CPU second {res['sphere_steps_per_cpu_s']:.4g}" if "sphere_steps_per_cpu_s" in res else "")
-            print(f"{name:4s} {'LIGGGHTS':8s} {r:5d} {'mpi':9s} {res['atoms']:7d} {1e6 * res['case'].dt_s:8.3f} "
-                  f"{res['sphere_steps_per_s']:14.4g} {'':>16s}  ({_spread(res['rates'])}load "
-                  f"{os.getloadavg()[0]:.1f}{cpu}; inserted "
-                  f"{res['inserted']} of {res['case'].n_particles}{'' if res['same_count'] else ': NOT THE SAME CASE'}; "
-                  f"{res['wall_s']:.0f} s in all)", flush=True)
-            shutil.rmtree(res["folder"], ignore_errors=True)
-        for layer in args.layers:
-            s = run_seedcal(cfg, args.steps, layer, threads=args.ranks, repeats=args.repeats)
-            for row in s["rows"]:
-                ref = lig.get(row["threads"])
-                ratio = row["sphere_steps_per_s"] / ref["sphere_steps_per_s"] if ref else float("nan")
-                summary.append((name, layer, row["threads"], ratio))
-                if row["threads"] == 1 and ref and "sphere_steps_per_cpu_s" in ref:
-                    print(f"{name:4s} per CPU second (1 core): seedcal {row['sphere_steps_per_cpu_s']:.4g}, LIGGGHTS "
-                          f"{ref['sphere_steps_per_cpu_s']:.4g}, ratio "
-                          f"{row['sphere_steps_per_cpu_s'] / ref['sphere_steps_per_cpu_s']:.2f}", flush=True)
-                print(f"{name:4s} {'seedcal':8s} {row['threads']:5d} {row['layer'] if row['threads'] > 1 else layer:9s} "
-                      f"{s['n_spheres']:7d} {1e6 * s['dt_s']:8.3f} {row['sphere_steps_per_s']:14.4g} {ratio:16.2f}"
-                      f"  ({_spread(row['rates'])}CPU {row['cpu_s'] / row['wall_s']:.2f} x wall, load "
-                      f"{row['load']:.1f}; fill + spin-up "
-                      f"{s['fill_wall_s']:.0f} s)", flush=True)
-            for p in s.get("profile", []):
-                print(f"{name:4s} seedcal profile, {layer}, {p['threads']} thread(s): {p['total_us']:.0f} us/step = "
-                      f"forces {p['forces_us']:.0f} ({100 * p['forces_us'] / p['total_us']:.0f} %) + neighbour "
-                      f"rebuilds {p['neighbours_us']:.0f} ({p['rebuilds']} in {args.steps} steps) + integration "
-                      f"and the rest {p['rest_us']:.0f}", flush=True)
+        (speed_blocks if args.blocks else speed_paired)(name, cfg, args)
     if args.angle:
         print(f"\nsteady angles ({args.angle_s:g} s of turning, LIGGGHTS on {max(args.ranks)} ranks; same estimator; "
               f"packing seeds {' '.join(map(str, args.angle_seeds))}; LIGGGHTS's initial bed: "

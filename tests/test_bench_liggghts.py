@@ -35,3 +35,48 @@ def test_seedcal_reports_each_timed_run_and_keeps_the_fastest():
     (row,) = out["rows"]
     assert out["n_spheres"] == 60 and len(row["rates"]) == 3
     assert row["sphere_steps_per_s"] == pytest.approx(max(row["rates"]), rel=1e-12)
+
+
+def _liggghts_states():
+    """The scheduler state (R, S, T: stopped, ...) of every running LIGGGHTS process."""
+    out = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            name, rest = stat.read_text().split("(", 1)[1].rsplit(")", 1)
+        except OSError:
+            continue
+        if name == "liggghts":
+            out[int(stat.parent.name)] = rest.split()[0]
+    return out
+
+
+@needs_liggghts
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_paired_timing_runs_seedcal_between_liggghts_runs_with_liggghts_stopped(ranks, tmp_path):
+    if ranks > 1 and shutil.which("mpirun") is None:
+        pytest.skip("mpirun not installed")
+    case = _tiny_case()
+    worker = B.SeedcalWorker(case, 3000, "omp")
+    seen = []
+
+    def between(k):
+        # LIGGGHTS has ended timed run k and waits in its pause; every one of its processes
+        # (each MPI rank) is stopped while seedcal runs
+        assert (tmp_path / f"paused_{k}").exists() and not (tmp_path / f"go_{k}").exists()
+        states = _liggghts_states()
+        out = worker.run(ranks)
+        assert len(states) == ranks and set(states.values()) == {"T"}, states
+        assert set(_liggghts_states().values()) == {"T"}
+        seen.append(k)
+        return out
+    try:
+        res = B.run_liggghts(case, ranks, 3000, settle_s=0.0, repeats=2, between=between, keep=str(tmp_path))
+        row = worker.ask("row", ranks)
+    finally:
+        worker.close()
+    assert seen == [1, 2] and len(res["rates"]) == 2 and len(res["between"]) == 2
+    assert row["rates"] == [b["sphere_steps_per_s"] for b in res["between"]]
+    ratios, median = B.paired_ratios(res["rates"], row["rates"])
+    assert ratios == [s / g for s, g in zip(row["rates"], res["rates"])]
+    assert median == pytest.approx(sum(ratios) / 2)
+    assert not _liggghts_states()   # LIGGGHTS went on after each pause and ended

@@ -273,3 +273,23 @@ def test_liggghts_deck_repeats_the_timed_run_after_the_turning_starts():
     for bad in (0, 1.5, True):
         with pytest.raises(InputError, match="timing_runs"):
             liggghts_deck(case, dump=False, timing_steps=7, timing_runs=bad)
+
+
+def test_liggghts_deck_writes_a_command_after_each_timed_run():
+    # a benchmark's pause between LIGGGHTS's timed runs: after each of them, numbered, before the
+    # next run of any kind
+    from dem_core.export import liggghts_deck
+    case = export_case(load_config("smoke", sets=["particles.shape=sphere", "drum.length_m=0.03",
+                                                  "particles.count=20", *SHORT]))
+    deck, _, _, _ = liggghts_deck(case, dump=False, timing_steps=7, timing_runs=2,
+                                  after_each_run="shell sh pause.sh {k}")
+    lines = deck.splitlines()
+    turn = max(k for k, ln in enumerate(lines) if ln.startswith("fix turn_"))
+    tail = [ln for ln in lines[turn:] if ln.startswith(("run ", "shell "))]
+    assert tail[:4] == ["run 7", "shell sh pause.sh 1", "run 7", "shell sh pause.sh 2"]
+    assert tail[4].startswith("run ") and len(tail) == 5
+    for bad in ("", "a\nb", 3):
+        with pytest.raises(InputError, match="after_each_run"):
+            liggghts_deck(case, dump=False, timing_steps=7, after_each_run=bad)
+    with pytest.raises(InputError, match="after_each_run"):   # no timed runs to follow
+        liggghts_deck(case, dump=False, after_each_run="shell true")
