@@ -390,13 +390,16 @@ class SeedcalWorker:
             self.proc.wait(timeout=60)
 
 
-def profile(eng, steps, threads, calls=20):
+def profile(eng, steps, threads, calls=20, rounds=3):
     """Where a step's time goes, per thread count [us/step; CPU time for one thread, wall time
     for more]: contact forces (`_compute_forces`:
     pairs, walls, gravity), neighbour-list rebuilds (`_rebuild`, times the rebuilds a run of
     `steps` needed), and the rest of `Engine.run` (Verlet kicks and drift, sphere positions, wall
-    motion, state checks: the total less the two). Run after the timings: the extra force calls
-    advance the tangential springs."""
+    motion, state checks: the total less the two). The steps and the force calls are timed in
+    `rounds` alternating parts, and the fastest of each kept, so that a slow spell of a shared
+    machine does not fall on one of them only; a rest below zero is reported as None (the parts
+    still out of step). Run after the timings: the extra force calls advance the tangential
+    springs."""
     import numba
     from dataclasses import replace
     out = []
@@ -404,24 +407,28 @@ def profile(eng, steps, threads, calls=20):
         eng.config = replace(eng.config, threads=th)
         numba.set_num_threads(th)
         clock = time.process_time if th == 1 else time.perf_counter   # CPU time: robust to the load
+        part = max(1, steps // rounds)
         r0 = eng.rebuilds
-        t0 = clock()
-        eng.run(steps)
-        total = (clock() - t0) / steps
+        total = forces = float("inf")
+        for _ in range(rounds):
+            t0 = clock()
+            eng.run(part)
+            total = min(total, (clock() - t0) / part)
+            t0 = clock()
+            for _ in range(calls):
+                eng._compute_forces()
+            forces = min(forces, (clock() - t0) / calls)
         rebuilds = eng.rebuilds - r0
-        t0 = clock()
-        for _ in range(calls):
-            eng._compute_forces()
-        forces = (clock() - t0) / calls
         t0 = clock()
         for _ in range(3):
             eng._rebuild()
         rebuild = (clock() - t0) / 3
         eng._compute_forces()
-        neigh = rebuild * rebuilds / steps
+        neigh = rebuild * rebuilds / (part * rounds)
+        rest = total - forces - neigh
         out.append({"threads": th, "total_us": 1e6 * total, "forces_us": 1e6 * forces,
-                    "neighbours_us": 1e6 * neigh, "rebuilds": rebuilds,
-                    "rest_us": 1e6 * (total - forces - neigh)})
+                    "neighbours_us": 1e6 * neigh, "rebuilds": rebuilds, "steps": part * rounds,
+                    "rest_us": 1e6 * rest if rest >= 0 else None})
     return out
 
 
@@ -647,8 +654,9 @@ def _profile_lines(name, layer, prof, steps):
     for p in prof:
         print(f"{name:4s} seedcal profile, {layer}, {p['threads']} thread(s): {p['total_us']:.0f} us/step = "
               f"forces {p['forces_us']:.0f} ({100 * p['forces_us'] / p['total_us']:.0f} %) + neighbour "
-              f"rebuilds {p['neighbours_us']:.0f} ({p['rebuilds']} in {steps} steps) + integration "
-              f"and the rest {p['rest_us']:.0f}", flush=True)
+              f"rebuilds {p['neighbours_us']:.0f} ({p['rebuilds']} in {p.get('steps', steps)} steps) + integration "
+              f"and the rest {'n/a (the parts timed out of step)' if p['rest_us'] is None else round(p['rest_us'])}",
+              flush=True)
 
 
 def paired_ratios(liggghts_rates, seedcal_rates):
