@@ -26,17 +26,19 @@ One call of `_forces` does, in this order:
    its own pairs in order, computing each and adding it to both bodies, or adding a crossing
    pair's i side. Every body's sum has the one-thread order, so the forces are the same bits
    for any thread count, without a per-pair buffer for the pairs inside one owner.
-2. ``prange`` over bodies: each body adds its own sphere-wall contacts (spheres in body order,
-   walls in wall order; dense wall history ``(ns, nw, 3)``, see `dem_core.walls`; m* = the
-   body's mass, R* = the sphere's radius, the wall's velocity at the contact point subtracted;
+2. In the loop of 1(b), each owner then finishes its own bodies, whose pairs it has all summed
+   (no other owner reads them: their crossing pairs were computed in 1(a)), one parallel region
+   less per step than a loop over the bodies of its own: each body adds its own sphere-wall
+   contacts (spheres in body order, walls in wall order; dense wall history ``(ns, nw, 3)``,
+   see `dem_core.walls`; m* = the body's mass, R* = the sphere's radius, the wall's velocity at the contact point subtracted;
    only the pairs of the wall list ``wall_near (ns, nw)``, `dem_core.walls.near_walls`, are
    tested: the others cannot touch and their history is 0), then gravity ``m g``; with
    ``kick_h > 0`` the body's velocities then take the step's second kick by kick_h
    (`dem_core.rigid_body`), in the same loop, which saves the engine a parallel region per step
    (0: no kick); with ``move_dt > 0`` too, the body then starts the next step there: its first
    kick, drift, sphere placement and skin check (`dem_core.rigid_body._move_body`), one more
-   region saved. A body's motion touches only that body's rows, and every pair was summed in
-   step 1, so moving body b while other bodies are still summing changes none of their inputs.
+   region saved. A body's motion touches only that body's rows, and all of its pairs were summed
+   before, so moving body b while other owners are still summing changes none of their inputs.
 
 On one thread (one owner) there are no crossing pairs: step 1 is the plain loop over the pairs,
 in order, each added to its two bodies at once.
@@ -220,7 +222,8 @@ def _forces(dt, kick_h, gx, gy, gz, period,
     also starts the next step in the same loop (`rigid_body._move_body`: kick by kick_h, drift
     by move_dt, its spheres placed and wrapped into the period about z0), and the call returns
     how many spheres lie farther than sqrt(lim) from ``ref_pos`` (> 0: rebuild); else 0."""
-    nb = body_pos.shape[0]
+    far = 0
+    nw = wall_kind.shape[0]
     # ---- 1a. crossing pairs (sphere j in a later owner's body): computed first, results kept
     # (none on one thread: no parallel region then)
     if cross.shape[0] > 0:
@@ -313,85 +316,83 @@ def _forces(dt, kick_h, gx, gy, gz, period,
             body_contacts[bj] += 1
             body_overlap[bi] = max(body_overlap[bi], rel)
             body_overlap[bj] = max(body_overlap[bj], rel)
-
-    # ---- 2. bodies: their own wall contacts, then gravity
-    nw = wall_kind.shape[0]
-    far = 0
-    for b in prange(nb):
-        fbx = body_force[b, 0]
-        fby = body_force[b, 1]
-        fbz = body_force[b, 2]
-        tbx = body_torque[b, 0]
-        tby = body_torque[b, 1]
-        tbz = body_torque[b, 2]
-        touching = body_contacts[b]
-        deepest = body_overlap[b]
-        mb = body_mass[b]
-        matb = body_material[b]
-        wbx = body_angvel[b, 0]
-        wby = body_angvel[b, 1]
-        wbz = body_angvel[b, 2]
-        for s in range(body_first[b], body_first[b + 1]):
-            r = sphere_radius[s]
-            for w in range(nw):
-                if not wall_near[s, w]:   # off the wall list: not touching, history already 0
-                    continue
-                delta, nx, ny, nz, cx, cy, cz, uwx, uwy, uwz = _wall_contact(
-                    wall_kind[w], wall_point[w, 0], wall_point[w, 1], wall_point[w, 2],
-                    wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2], wall_radius[w],
-                    wall_velocity[w, 0], wall_velocity[w, 1], wall_velocity[w, 2],
-                    wall_omega[w, 0], wall_omega[w, 1], wall_omega[w, 2],
-                    wall_origin[w, 0], wall_origin[w, 1], wall_origin[w, 2],
-                    sphere_pos[s, 0], sphere_pos[s, 1], sphere_pos[s, 2], r)
-                if delta <= 0.0:
-                    wall_hist[s, w, 0] = 0.0
-                    wall_hist[s, w, 1] = 0.0
-                    wall_hist[s, w, 2] = 0.0
-                    continue
-                touching += 1
-                deepest = max(deepest, delta / r)
-                ax = cx - body_pos[b, 0]
-                ay = cy - body_pos[b, 1]
-                az = cz - body_pos[b, 2]
-                vx = body_vel[b, 0] + wby * az - wbz * ay - uwx
-                vy = body_vel[b, 1] + wbz * ax - wbx * az - uwy
-                vz = body_vel[b, 2] + wbx * ay - wby * ax - uwz
-                mw = wall_material[w]
-                fx, fy, fz, sx, sy, sz, fn, fn_el, sliding = hertz_mindlin(
-                    delta, nx, ny, nz, vx, vy, vz,
-                    wall_hist[s, w, 0], wall_hist[s, w, 1], wall_hist[s, w, 2],
-                    dt, e_eff[matb, mw], g_eff[matb, mw], r, mb, beta[matb, mw],
-                    mu_s[matb, mw], clip_attractive, limit_mode)
-                wall_hist[s, w, 0] = sx
-                wall_hist[s, w, 1] = sy
-                wall_hist[s, w, 2] = sz
-                lever2 = ax * ax + ay * ay + az * az
-                # the wall is side j with zero angular velocity (EDEM and LIGGGHTS use the
-                # particle's own angular velocity against a wall); CDT lever r - delta/2
-                tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
-                    rolling_model, mu_r[matb, mw], fn, fn_el, nx, ny, nz, wbx, wby, wbz,
-                    0.0, 0.0, 0.0, lever2, lever2, r, r - 0.5 * delta)
-                fbx += fx
-                fby += fy
-                fbz += fz
-                tbx += ay * fz - az * fy + tix
-                tby += az * fx - ax * fz + tiy
-                tbz += ax * fy - ay * fx + tiz
-        body_force[b, 0] = fbx + mb * gx
-        body_force[b, 1] = fby + mb * gy
-        body_force[b, 2] = fbz + mb * gz
-        body_torque[b, 0] = tbx
-        body_torque[b, 1] = tby
-        body_torque[b, 2] = tbz
-        body_contacts[b] = touching
-        body_overlap[b] = deepest
-        if kick_h > 0.0:  # the step's second kick, in the same loop (one parallel region less)
-            _kick_body(b, kick_h, body_vel, body_angvel, body_quat, body_mass, body_inertia,
-                       body_force, body_torque)
-            if move_dt > 0.0:  # and the next step's first kick and drift (one region less again)
-                far += _move_body(b, kick_h, move_dt, period, z0, lim, body_pos, body_vel, body_quat,
-                                  body_angvel, body_mass, body_inertia, body_force, body_torque,
-                                  body_first, sphere_local, sphere_pos, ref_pos)
+        # ---- 2. the owner's bodies, all their pairs summed: walls, gravity, kicks and move (no
+        # other owner reads these bodies now: their crossing pairs were computed in 1a)
+        for b in range(own_bodies[t], own_bodies[t + 1]):
+            fbx = body_force[b, 0]
+            fby = body_force[b, 1]
+            fbz = body_force[b, 2]
+            tbx = body_torque[b, 0]
+            tby = body_torque[b, 1]
+            tbz = body_torque[b, 2]
+            touching = body_contacts[b]
+            deepest = body_overlap[b]
+            mb = body_mass[b]
+            matb = body_material[b]
+            wbx = body_angvel[b, 0]
+            wby = body_angvel[b, 1]
+            wbz = body_angvel[b, 2]
+            for s in range(body_first[b], body_first[b + 1]):
+                r = sphere_radius[s]
+                for w in range(nw):
+                    if not wall_near[s, w]:   # off the wall list: not touching, history already 0
+                        continue
+                    delta, nx, ny, nz, cx, cy, cz, uwx, uwy, uwz = _wall_contact(
+                        wall_kind[w], wall_point[w, 0], wall_point[w, 1], wall_point[w, 2],
+                        wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2], wall_radius[w],
+                        wall_velocity[w, 0], wall_velocity[w, 1], wall_velocity[w, 2],
+                        wall_omega[w, 0], wall_omega[w, 1], wall_omega[w, 2],
+                        wall_origin[w, 0], wall_origin[w, 1], wall_origin[w, 2],
+                        sphere_pos[s, 0], sphere_pos[s, 1], sphere_pos[s, 2], r)
+                    if delta <= 0.0:
+                        wall_hist[s, w, 0] = 0.0
+                        wall_hist[s, w, 1] = 0.0
+                        wall_hist[s, w, 2] = 0.0
+                        continue
+                    touching += 1
+                    deepest = max(deepest, delta / r)
+                    ax = cx - body_pos[b, 0]
+                    ay = cy - body_pos[b, 1]
+                    az = cz - body_pos[b, 2]
+                    vx = body_vel[b, 0] + wby * az - wbz * ay - uwx
+                    vy = body_vel[b, 1] + wbz * ax - wbx * az - uwy
+                    vz = body_vel[b, 2] + wbx * ay - wby * ax - uwz
+                    mw = wall_material[w]
+                    fx, fy, fz, sx, sy, sz, fn, fn_el, sliding = hertz_mindlin(
+                        delta, nx, ny, nz, vx, vy, vz,
+                        wall_hist[s, w, 0], wall_hist[s, w, 1], wall_hist[s, w, 2],
+                        dt, e_eff[matb, mw], g_eff[matb, mw], r, mb, beta[matb, mw],
+                        mu_s[matb, mw], clip_attractive, limit_mode)
+                    wall_hist[s, w, 0] = sx
+                    wall_hist[s, w, 1] = sy
+                    wall_hist[s, w, 2] = sz
+                    lever2 = ax * ax + ay * ay + az * az
+                    # the wall is side j with zero angular velocity (EDEM and LIGGGHTS use the
+                    # particle's own angular velocity against a wall); CDT lever r - delta/2
+                    tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
+                        rolling_model, mu_r[matb, mw], fn, fn_el, nx, ny, nz, wbx, wby, wbz,
+                        0.0, 0.0, 0.0, lever2, lever2, r, r - 0.5 * delta)
+                    fbx += fx
+                    fby += fy
+                    fbz += fz
+                    tbx += ay * fz - az * fy + tix
+                    tby += az * fx - ax * fz + tiy
+                    tbz += ax * fy - ay * fx + tiz
+            body_force[b, 0] = fbx + mb * gx
+            body_force[b, 1] = fby + mb * gy
+            body_force[b, 2] = fbz + mb * gz
+            body_torque[b, 0] = tbx
+            body_torque[b, 1] = tby
+            body_torque[b, 2] = tbz
+            body_contacts[b] = touching
+            body_overlap[b] = deepest
+            if kick_h > 0.0:  # the step's second kick, in the same loop (one parallel region less)
+                _kick_body(b, kick_h, body_vel, body_angvel, body_quat, body_mass, body_inertia,
+                           body_force, body_torque)
+                if move_dt > 0.0:  # and the next step's first kick and drift (one region less again)
+                    far += _move_body(b, kick_h, move_dt, period, z0, lim, body_pos, body_vel,
+                                      body_quat, body_angvel, body_mass, body_inertia, body_force,
+                                      body_torque, body_first, sphere_local, sphere_pos, ref_pos)
     return far
 
 
