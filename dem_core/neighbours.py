@@ -54,7 +54,8 @@ history, keyed by sphere ids, survives the wrap.
 
 Splitting the pair stage between threads: `pair_owners(pairs, sphere_body, nb, T)` gives each
 of T owners (threads) a contiguous run of bodies, ``bodies[t]:bodies[t + 1]`` (about equal
-shares of the pairs' two sides), and with them the run of pairs whose sphere i lies in one of
+shares of the work, each body weighing its pairs' sides plus its spheres: the owner also moves
+its bodies and tests their spheres against the walls), and with them the run of pairs whose sphere i lies in one of
 those bodies, ``first[t]:first[t + 1]`` (pairs are sorted by i, spheres by body). A pair whose
 sphere j lies in a later owner's body is a crossing pair: ``cross`` lists them in pair order
 (``cross_first[t]:cross_first[t + 1]`` are owner t's), and ``cross_body[cross_body_first[b]:
@@ -557,18 +558,22 @@ def _remap_history(old_pairs, old_history, new_pairs, new_history):
 @jit(**JIT)
 def _pair_owners(pairs, sphere_body, nb, n_owners):
     m = pairs.shape[0]
-    # each body's pair count (both sides), and its running sum: the owners' share of the work
+    # each body's work: its pairs (both sides) and its spheres (the owner moves them and tests
+    # them against the walls: without it a bed with few contacts, a fill's rain, would fall to one
+    # owner), and its running sum: the owners' share of the work
     count = np.zeros(nb + 1, dtype=np.int64)
     for p in range(m):
         count[sphere_body[pairs[p, 0]] + 1] += 1
         count[sphere_body[pairs[p, 1]] + 1] += 1
+    for i in range(sphere_body.shape[0]):
+        count[sphere_body[i] + 1] += 1
     for b in range(nb):
         count[b + 1] += count[b]
     bodies = np.empty(n_owners + 1, dtype=np.int32)
     bodies[0] = 0
     b = 0
     for t in range(1, n_owners):
-        # the first body at which t / n_owners of the pair sides are done
+        # the first body at which t / n_owners of the work is done
         while b < nb and count[b] * n_owners < t * count[nb]:
             b += 1
         bodies[t] = b

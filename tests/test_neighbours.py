@@ -192,13 +192,18 @@ def test_pair_owners_match_plain_loop(owners):
     got = [[int(po.cross[c]) for c in po.cross_body[po.cross_body_first[b]:po.cross_body_first[b + 1]]]
            for b in range(state.n_bodies)]
     assert got == ref["cross_of_body"]
-    # the owners' bodies cover all bodies in order, in shares of the pair sides within one
-    # body's count of the even share
+    # the owners' bodies cover all bodies in order, in shares of the work (pair sides plus
+    # spheres) within one body's work of the even share
     assert po.bodies[0] == 0 and po.bodies[-1] == state.n_bodies and np.all(np.diff(po.bodies) >= 0)
-    sides = np.bincount(state.sphere_body[nl.pairs.ravel()], minlength=state.n_bodies)
-    share = np.add.reduceat(sides, po.bodies[:-1]) if owners > 1 else [sides.sum()]
-    assert max(abs(s - sides.sum() / owners) for s in share) <= sides.max() + 1
+    work = (np.bincount(state.sphere_body[nl.pairs.ravel()], minlength=state.n_bodies)
+            + np.bincount(state.sphere_body, minlength=state.n_bodies))
+    share = np.add.reduceat(work, po.bodies[:-1]) if owners > 1 else [work.sum()]
+    assert max(abs(s - work.sum() / owners) for s in share) <= work.max() + 1
     assert (len(po.cross) > 0) == (owners > 1)
+    # without any pair (a fill's rain) the bodies are still shared, by their spheres
+    none = nbm.pair_owners(np.zeros((0, 2), dtype=np.int32), state.sphere_body, state.n_bodies, owners)
+    spheres = np.add.reduceat(np.bincount(state.sphere_body, minlength=state.n_bodies), none.bodies[:-1])
+    assert max(abs(s - state.n_spheres / owners) for s in spheres) <= 8 + 1
 
 
 def test_pair_owners_refuse_bad_input():
