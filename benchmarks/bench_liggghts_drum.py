@@ -175,7 +175,7 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
                 time.sleep(0.01)
             else:
                 tree = _process_tree(proc.pid)
-                _signal_all(tree, signal.SIGSTOP)
+                _stop_all(tree)
                 try:
                     paired.append(between(k))
                 finally:
@@ -240,6 +240,22 @@ def _signal_all(pids, sig):
             os.kill(p, sig)
         except ProcessLookupError:
             pass
+
+
+def _stop_all(pids, wait_s=5.0):
+    """SIGSTOP to each process, then wait until each has stopped (a signal to a process running on
+    another CPU takes effect a moment later: seen in a CI run, a rank still running when read)."""
+    _signal_all(pids, signal.SIGSTOP)
+    t0 = time.perf_counter()
+    for p in pids:
+        while time.perf_counter() - t0 < wait_s:
+            try:
+                state = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:   # ended
+                break
+            if state in "tTZX":
+                break
+            time.sleep(0.001)
 
 
 def _spread(rates):
