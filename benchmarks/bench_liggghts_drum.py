@@ -221,11 +221,9 @@ def _process_tree(pid):
     their own, so stopping mpirun's group would leave them running."""
     children = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:   # ended meanwhile
-            continue
-        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+        fields = _proc_stat(stat.parent.name)
+        if fields:
+            children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
     tree, todo = [], [pid]
     while todo:
         p = todo.pop()
@@ -249,11 +247,8 @@ def _stop_all(pids, wait_s=5.0):
     t0 = time.perf_counter()
     for p in pids:
         while time.perf_counter() - t0 < wait_s:
-            try:
-                state = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
-            except OSError:   # ended
-                break
-            if state in "tTZX":
+            fields = _proc_stat(p)
+            if not fields or fields[0] in "tTZX":   # stopped, or ended
                 break
             time.sleep(0.001)
 
@@ -263,10 +258,18 @@ def _spread(rates):
     return f"{len(rates)} runs {min(rates):.3g}-{max(rates):.3g}; " if len(rates) > 1 else ""
 
 
+def _proc_stat(pid):
+    """The fields of /proc/PID/stat after the command name (state first, then the parent's pid,
+    ...; `man 5 proc` numbers them from 3), or [] when the process has ended."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return []
+
+
 def _cpu_s(pid):
     """utime + stime of a process [s] (Linux /proc)."""
-    with open(f"/proc/{pid}/stat") as fh:
-        f = fh.read().rsplit(")", 1)[1].split()
+    f = _proc_stat(pid)
     return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
 
 

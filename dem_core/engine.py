@@ -24,9 +24,10 @@ Each step is one parallel loop (two with crossing pairs between threads): `_forc
 the threads' runs of bodies sums each run's pairs and then finishes its bodies, each ending with
 the kick of 4 and then starting the next step there, body by body (1-2, the sphere positions,
 the periodic wrap and the skin check: `dem_core.rigid_body._move_body`); only the first step of a
-chunk runs 1-2 in a loop of its own (`_kick_drift_place`). The walls move between two steps' loops:
-no body's kinematics depends on them. (Every parallel region is a thread wake-up and a barrier: measured before the first
-fusion, the four separate integration regions cost more with 2 threads than with 1.) The steps
+chunk runs 1-2 in a loop of its own (`_kick_drift_place`). The walls move between two steps'
+loops: no body's kinematics depends on them. (Every parallel region is a thread wake-up and a
+barrier: measured before the first fusion, the four separate integration regions cost more with
+2 threads than with 1.) The steps
 run inside one jitted chunk function (`_advance`) that returns early when some sphere has moved
 more than half the neighbour skin since the last neighbour-list build; the Python loop then
 rebuilds the list, carries the tangential histories over by merging the sorted pair keys, and

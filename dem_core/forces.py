@@ -12,7 +12,8 @@ One call of `_forces` does, in this order:
    ``X_bj + s e_z``; s = 0 when not periodic), the relative surface velocity at c
    ``v_rel = (v_bi + w_bi x (c - X_bi)) - (v_bj + w_bj x (c - X_bj))``, the Hertz-Mindlin kernel
    (`dem_core.contact.hertz_mindlin`) with R* from the two spheres and m* from the two WHOLE
-   bodies (both made once per neighbour-list build, `pair_constants`), the tangential history updated in place (each pair owns its row, so no race), the
+   bodies (both made once per neighbour-list build, `pair_constants`), the tangential history
+   updated in place (each pair owns its row, so no race), the
    overlap ``pair_overlap[k]`` (delta [m], 0 when not touching), and what the pair gives each of
    its two bodies (F on i and -F on j; torques ``(c - X_b) x F`` about each body's centre of
    mass plus the rolling-friction torque of each side, `dem_core.contact.rolling`, EDEM
@@ -128,8 +129,9 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
                   sphere_body, sphere_pos, sphere_radius, pairs, pair_hist, pair_overlap, pair_const,
                   e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model):
     """Pair k of the list: its contact law, history (in place) and overlap delta [m] into
-    pair_overlap[k] (0 when not touching), R* and m* from its row of `pair_constants`; returns (touching, F on body i (3), torque on body i
-    (3), torque on body j (3), delta / smaller radius), F on j being -F."""
+    pair_overlap[k] (0 when not touching), R* and m* from its row of `pair_constants`; returns
+    (touching, F on body i (3), torque on body i (3), torque on body j (3), delta / smaller
+    radius), F on j being -F."""
     i = pairs[k, 0]
     j = pairs[k, 1]
     bi = sphere_body[i]
