@@ -109,7 +109,7 @@ SCHEMA = {
     "output.dump_times_s": _k("floats", "s", "Times of particle dumps (CSV), counted from the start of turning as the angle series; the last frame is always dumped."),
     "output.vtk": _k("bool", "", "Also write the dumps as VTK polydata (ParaView)."),
     "output.snapshots": _k("bool", "", "PNG snapshots of the cross-section at the start and the end."),
-    "output.checkpoint_every_s": _k("float", "s", "Simulated time between checkpoints (0: none).", low=0),
+    "output.checkpoint_every_s": _k("float", "s", "Simulated time between checkpoints, while filling and while turning (0: none).", low=0),
     # run
     "run.seed": _k("int", "", "Random seed (filling, sizes, orientations).", low=0),
 }

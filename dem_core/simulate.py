@@ -44,9 +44,9 @@ Outputs (``out_dir``, all written atomically, `seedcal.atomic`): ``angle_series.
 flow measures per frame), ``dump_t<time>.csv`` (and ``.vtk`` with ``output.vtk``) at
 ``output.dump_times_s`` and at the end, ``snapshot_start.png`` / ``snapshot_end.png`` (the
 cross-section, spheres coloured by speed, the fitted surface line and angle drawn),
-``result.json`` and ``checkpoint.npz`` (when the fill ends and every
-``output.checkpoint_every_s`` of turning; a run started again with the same configuration and
-``out_dir`` resumes from it; a run killed during the fill starts afresh).
+``result.json`` and ``checkpoint.npz`` (every ``output.checkpoint_every_s`` of simulated time
+during the fill, when the fill ends, and every ``output.checkpoint_every_s`` of turning; a run
+started again with the same configuration and ``out_dir`` resumes from it).
 
 Overlaps: ``overlap_mean`` and ``overlap_max`` are sphere-sphere overlaps over the smaller
 radius of the pair, over the touching pairs of every frame (mean) and their largest value.
@@ -346,9 +346,11 @@ class _Progress:
 
 # ---------------------------------------------------------------------------------------------
 # checkpoints
-def _save_checkpoint(path, engine, run, cfg_hash, engine_wall_s=None):
+def _save_checkpoint(path, engine, run, cfg_hash, engine_wall_s=None, phase="turning"):
     """The run's state at `engine`'s step, atomically; engine_wall_s: the engine's wall time up to
-    here [s] (default ``run["engine_wall_s"]``, which the turning adds to only when it ends)."""
+    here [s] (default ``run["engine_wall_s"]``, which the fill and the turning add to only when
+    they end); phase: "filling" (the bed not yet settled, trimmed or measured) or "turning" (from
+    the settled bed on)."""
     from seedcal.atomic import atomic_path
     from seedcal.jsonio import dumps
     st = engine.state
@@ -362,7 +364,8 @@ def _save_checkpoint(path, engine, run, cfg_hash, engine_wall_s=None):
                   engine_wall_s=np.array(run["engine_wall_s"] if engine_wall_s is None else engine_wall_s))
     meta = {"version": _CHECKPOINT_VERSION, "config_hash": cfg_hash, "turn_step0": run["turn_step0"],
             "dt_s": engine.dt_s,
-            "bed": run["bed"].to_dict(), "frame_errors": run["frame_errors"],
+            "phase": phase, "bed": None if run["bed"] is None else run["bed"].to_dict(),
+            "frame_errors": run["frame_errors"],
             "dumped": sorted(run["dumped"]), "sphere_steps_before_trim": run.get("sphere_steps_before_trim", 0)}
     arrays["meta"] = np.frombuffer(dumps(meta).encode("utf-8"), dtype=np.uint8)
     with atomic_path(path) as tmp:
@@ -483,15 +486,21 @@ def _draw_particles(cfg, drum, filling, table, rng, count=None):
 def _insert_bed(cfg, drum, table, particles, rng, min_count):
     """`simulate_drum`'s random insertion of `particles` (the draws after `_draw_particles`):
     (state at rest, particles), both cut to the bodies placed when an overfill jammed."""
-    from dem_core.filling import ParticleSet, insert_bodies
+    from dem_core.filling import insert_bodies
     state = insert_bodies(particles, drum.radius, drum.length, rng,
                           materials=table.index(cfg["particles.material"]), min_count=min_count,
                           periodic=drum.periodic)
-    if state.n_bodies < particles.n_bodies:   # the overfill jammed: keep what was placed
-        n = state.n_bodies
-        particles = ParticleSet(particles.templates, particles.body_template[:n], particles.shape,
-                                particles.sizes_m, particles.volumes_m3, particles.density, particles.notes)
-    return state, particles
+    return state, _placed(particles, state.n_bodies)
+
+
+def _placed(particles, n):
+    """`particles` cut to its first `n` bodies: those `insert_bodies` placed when an overfill
+    jammed (it places them in order), as a bed resumed from a filling checkpoint holds."""
+    if n == particles.n_bodies:
+        return particles
+    from dem_core.filling import ParticleSet
+    return ParticleSet(particles.templates, particles.body_template[:n], particles.shape,
+                       particles.sizes_m, particles.volumes_m3, particles.density, particles.notes)
 
 
 def initial_bed(config=None, count=None):
@@ -571,6 +580,9 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         arrays, meta = loaded
         state = State(**{k[6:]: np.ascontiguousarray(v) for k, v in arrays.items() if k.startswith("state_")})
         ecfg = _replace(ecfg, dt_s=float(meta["dt_s"]))  # the step of the trimmed bed's engine
+        if meta.get("phase", "turning") == "filling":      # (version-1 checkpoints: all turning)
+            particles = _placed(particles, state.n_bodies)
+            count = particles.n_bodies
     else:
         state, particles = _insert_bed(cfg, drum, table, particles, rng, min_count)
         count = particles.n_bodies
@@ -640,7 +652,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         if cfg["output.vtk"]:
             files[stem + ".vtk"] = dumps.write_vtk(out / f"{stem}.vtk", fr, title=f"seedcal drum t={t_turn:g} s")
 
-    if loaded is not None:
+    filled = loaded is not None and meta.get("phase", "turning") == "turning"
+    if filled:
         _restore(engine, arrays)
         run["frames"] = [tuple(r) for r in arrays["frames"]]
         s_, n_, m_ = arrays["overlap"]
@@ -655,14 +668,27 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         run["bed"] = BedReport(**bd)
         notes.append(f"resumed from {ckpt_path} at t = {engine.time_s:.4g} s (step {engine.step})")
     else:
-        engine.walls.omega[...] = 0.0  # the drum is at rest while the bed settles
+        if loaded is not None:   # killed while filling: the bed goes on settling from there
+            _restore(engine, arrays)
+            run["engine_wall_s"] = float(arrays["engine_wall_s"])
+            notes.append(f"resumed from {ckpt_path} while filling, at t = {engine.time_s:.4g} s "
+                         f"(step {engine.step})")
+        else:
+            engine.walls.omega[...] = 0.0  # the drum is at rest while the bed settles
         t0 = time.perf_counter()
+        settle_end = fill_steps - resettle_steps   # the bed is then numbered in space and trimmed
 
         def fill_obs(eng):
             bar(eng.time_s, eng.time_s, "filling")
             if user_progress:
                 user_progress(eng.time_s - fill_steps * dt, eng.time_s, total_steps * dt)
-        engine.run(fill_steps - resettle_steps, observers=[(base, fill_obs)])
+
+        def fill_checkpoint(eng):   # a big drum's fill is hours of CPU: not lost to a kill
+            if eng.step < settle_end:
+                _save_checkpoint(ckpt_path, eng, run, cfg_hash,
+                                 run["engine_wall_s"] + time.perf_counter() - t0, phase="filling")
+        observers = [(base, fill_obs)] + ([(ck_steps, fill_checkpoint)] if ck_steps else [])
+        engine.run(settle_end - engine.step, observers=observers)
         # the settled bed numbered in space (LIGGGHTS's atom sort; springs kept): neighbours are
         # near in memory, and the threads' shares of bodies are slabs that few pairs cross
         from dataclasses import replace as _replace
@@ -741,7 +767,7 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
     remaining = total_steps - engine.step
     start_png = out / "snapshot_start.png" if out is not None else None
     if out is not None and cfg["output.snapshots"]:
-        if loaded is None:
+        if not filled:
             try:
                 res0 = angle_of(engine)
             except InputError:

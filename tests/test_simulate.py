@@ -118,12 +118,12 @@ def test_each_turning_checkpoint_carries_the_wall_time_so_far(tiny, tmp_path, mo
     # all its steps: the checkpoint must hold the turning's wall time up to there, not only the fill's
     import dem_core.simulate as S
     cfg, _, _ = tiny
-    walls = []
+    saved = []
     save = S._save_checkpoint
 
-    def record(path, engine, run, cfg_hash, engine_wall_s=None):
-        save(path, engine, run, cfg_hash, engine_wall_s)
-        walls.append(float(np.load(path)["engine_wall_s"]))
+    def record(path, engine, run, cfg_hash, engine_wall_s=None, phase="turning"):
+        save(path, engine, run, cfg_hash, engine_wall_s, phase)
+        saved.append((phase, float(np.load(path)["engine_wall_s"])))
 
     monkeypatch.setattr(S, "_save_checkpoint", record)
     slept = []
@@ -134,10 +134,12 @@ def test_each_turning_checkpoint_carries_the_wall_time_so_far(tiny, tmp_path, mo
             slept.append(t_turn)
 
     simulate_drum(cfg, out_dir=tmp_path, progress=slow)
-    # the settled bed's checkpoint, then one every 0.1 s of turning
-    assert len(walls) >= 4 and slept
+    # one while filling (at 0.1 s of the 0.2 s fill), the settled bed's, one every 0.1 s of turning
+    assert [p for p, _ in saved[:2]] == ["filling", "turning"]
+    walls = [w for _, w in saved]
+    assert len(walls) >= 5 and slept
     assert all(b > a for a, b in zip(walls, walls[1:]))
-    assert walls[2] - walls[1] >= 0.3
+    assert walls[3] - walls[2] >= 0.3
 
 
 def test_a_run_killed_in_its_spin_up_resumes_from_the_settled_bed(tiny, tmp_path):
@@ -161,6 +163,33 @@ def test_a_run_killed_in_its_spin_up_resumes_from_the_settled_bed(tiny, tmp_path
     assert min(filled) >= 0.0       # no filling calls (their t_turn is negative)
     np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
     assert res.steps == full.steps and res.n_particles == full.n_particles
+
+
+def test_a_run_killed_while_filling_resumes_from_its_filling_checkpoint(tiny, tmp_path):
+    # the fill writes a checkpoint every output.checkpoint_every_s (0.1 s) too: killed at 0.15 s
+    # of its 0.2 s fill, the resumed run does not insert again but settles on from 0.1 s, and
+    # the trajectory is the uninterrupted run's
+    cfg, _, full = tiny
+    fill_s = full.params["turning_started_at_s"]
+
+    def kill(t_turn, done, total):
+        if done > 0.15:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        simulate_drum(cfg, out_dir=tmp_path, progress=kill)
+    z = np.load(tmp_path / "checkpoint.npz")
+    meta, step = json.loads(bytes(z["meta"]).decode()), int(z["step"])
+    assert meta["phase"] == "filling" and meta["bed"] is None
+    assert step * full.dt_s == pytest.approx(0.1, abs=2e-3)    # whole observer intervals
+    seen = []
+    res = simulate_drum(cfg, out_dir=tmp_path, progress=lambda t, d, n: seen.append(d))
+    assert any("while filling" in n and n.endswith(f"(step {step})") for n in res.notes)
+    assert min(seen) > step * full.dt_s        # settled on from the checkpoint, not from 0
+    assert res.steps == full.steps and res.n_particles == full.n_particles
+    assert res.params["turning_started_at_s"] == fill_s
+    np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
+    assert res.bed.fill_ratio == full.bed.fill_ratio
 
 
 def test_a_bed_on_a_frictionless_wall_is_reported_as_slipping():
