@@ -70,6 +70,7 @@ __all__ = ["DrumResult", "simulate_drum", "CHECKPOINT_NAME"]
 CHECKPOINT_NAME = "checkpoint.npz"
 _RAMP_EVERY_S = 1e-3                # spin-up ramp update and observer interval [s]
 _PROGRESS_EVERY_S = 0.5             # wall seconds between progress-bar updates
+_LOG_EVERY_S = 300.0                # wall seconds between progress lines when not on a terminal
 _RESETTLE_S = 0.1                   # settling after the bed was trimmed to the fill ratio [s]
 _CHECKPOINT_VERSION = 1
 
@@ -315,31 +316,45 @@ def _fmt_time(s):
 
 
 class _Progress:
-    """A one-line progress bar on stderr: simulated time, wall time, ETA (only on a terminal)."""
+    """Progress on stderr: simulated time, wall time, ETA. On a terminal a one-line bar
+    (`enabled`); with `log`, for a run whose stderr is a file (a long run in the background),
+    one plain line every `_LOG_EVERY_S` of wall time with the ETA's clock time. The ETA is
+    extrapolated from this process's own rate, so that a resumed run's is not skewed by the
+    simulated time done before it started."""
 
-    def __init__(self, total_s, enabled):
+    def __init__(self, total_s, enabled, log=False):
         self.total = total_s
-        self.enabled = enabled
+        self.enabled = enabled or log
+        self.log = log and not enabled
         self.t0 = time.perf_counter()
-        self.last = -1e9
+        self.done0 = None
+        self.last = self.t0 if self.log else -1e9   # a log's first line after one interval
 
     def __call__(self, sim_s, done_s, phase, force=False):
         if not self.enabled:
             return
         now = time.perf_counter()
-        if not force and now - self.last < _PROGRESS_EVERY_S:
+        if self.done0 is None:
+            self.done0 = done_s
+        if not force and now - self.last < (_LOG_EVERY_S if self.log else _PROGRESS_EVERY_S):
             return
         self.last = now
         frac = min(1.0, done_s / self.total) if self.total > 0 else 1.0
         el = now - self.t0
-        eta = el * (1 - frac) / frac if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r[{bar:<30s}] {phase:8s} t = {sim_s:7.3f} s of {self.total:.3g} s, "
-                         f"{el:6.0f} s elapsed, ETA {eta:6.0f} s ")
+        rate = (done_s - self.done0) / el if el > 0 else 0.0   # simulated s per wall s
+        eta = max(0.0, self.total - done_s) / rate if rate > 0 else float("nan")
+        if self.log:
+            at = time.strftime("%Y-%m-%d %H:%M", time.localtime(time.time() + eta)) if eta == eta else "?"
+            sys.stderr.write(f"seedcal simulate: {phase} t = {sim_s:.4g} s of {self.total:.4g} s "
+                             f"({100 * frac:.1f} %), {el:.0f} s elapsed, ETA {eta:.0f} s ({at})\n")
+        else:
+            bar = "#" * int(30 * frac)
+            sys.stderr.write(f"\r[{bar:<30s}] {phase:8s} t = {sim_s:7.3f} s of {self.total:.3g} s, "
+                             f"{el:6.0f} s elapsed, ETA {eta:6.0f} s ")
         sys.stderr.flush()
 
     def close(self):
-        if self.enabled:
+        if self.enabled and not self.log:
             sys.stderr.write("\n")
             sys.stderr.flush()
 
@@ -527,7 +542,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         Directory for the outputs (angle series CSV, dumps, snapshots, result.json,
         checkpoint); None: nothing is written and no checkpoint kept.
     progress : bool or callable, optional
-        True: a progress bar on stderr; None: only if stderr is a terminal; False: none. A
+        True: a progress bar on stderr; None: the bar if stderr is a terminal, else a progress
+        line every 5 minutes of wall time (a run in the background); False: none. A
         callable ``progress(t_s, done_s, total_s)`` is called every millisecond of simulated time instead (it may
         raise to abort the run: the last checkpoint stays).
     resume : bool
@@ -627,8 +643,9 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
     if callable(progress):
         bar, user_progress = _Progress(0, False), progress
     else:
-        enabled = sys.stderr.isatty() if progress is None else bool(progress)
-        bar, user_progress = _Progress(total_steps * dt, enabled), None
+        tty = sys.stderr.isatty()
+        enabled = tty if progress is None else bool(progress)
+        bar, user_progress = _Progress(total_steps * dt, enabled, log=progress is None and not tty), None
 
     def set_omega(step):  # `engine` is looked up at call time (the trimmed bed has a new one)
         k = step - fill_steps

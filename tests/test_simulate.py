@@ -292,3 +292,25 @@ def test_progress_bar_line(capsys):
     quiet(1.0, 1.0, "filling", force=True)
     quiet.close()
     assert capsys.readouterr().err == ""
+
+
+def test_progress_log_lines_and_an_eta_from_this_process_rate(capsys, monkeypatch):
+    # stderr not a terminal (a run in the background): plain lines, none before one interval;
+    # a run resumed at 6 of 10 s that then does 1 simulated s in 10 wall s has 30 s left, not
+    # the 4.3 s that the whole 7 simulated seconds over those 10 s would give
+    import dem_core.simulate as S
+    clock = [100.0]
+    monkeypatch.setattr(S.time, "perf_counter", lambda: clock[0])
+    log = S._Progress(10.0, False, log=True)
+    log(6.0, 6.0, "turning")
+    clock[0] = 110.0
+    log(7.0, 7.0, "turning")
+    assert capsys.readouterr().err == ""            # 10 s < the 300 s between lines
+    log(7.0, 7.0, "turning", force=True)
+    log.close()
+    err = capsys.readouterr().err
+    assert "\r" not in err and err.count("\n") == 1
+    assert "turning t = 7 s of 10 s (70.0 %), 10 s elapsed, ETA 30 s (" in err
+    clock[0] = 110.0 + S._LOG_EVERY_S + 1
+    log(8.0, 8.0, "turning")
+    assert "ETA " in capsys.readouterr().err
