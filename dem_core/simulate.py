@@ -66,13 +66,22 @@ import pandas as pd
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 
-__all__ = ["DrumResult", "simulate_drum", "CHECKPOINT_NAME"]
+__all__ = ["DrumResult", "simulate_drum", "Stopped", "CHECKPOINT_NAME"]
 CHECKPOINT_NAME = "checkpoint.npz"
 _RAMP_EVERY_S = 1e-3                # spin-up ramp update and observer interval [s]
 _PROGRESS_EVERY_S = 0.5             # wall seconds between progress-bar updates
 _LOG_EVERY_S = 300.0                # wall seconds between progress lines when not on a terminal
 _RESETTLE_S = 0.1                   # settling after the bed was trimmed to the fill ratio [s]
 _CHECKPOINT_VERSION = 1
+
+
+class Stopped(KeyboardInterrupt):
+    """`simulate_drum` stopped on request (its `stop` was set): `checkpoint` is the checkpoint it
+    wrote at the step it stopped on (None when it writes none), `time_s` that step's time."""
+
+    def __init__(self, message, checkpoint=None, time_s=None):
+        super().__init__(message)
+        self.checkpoint, self.time_s = checkpoint, time_s
 
 
 # ---------------------------------------------------------------------------------------------
@@ -532,7 +541,7 @@ def initial_bed(config=None, count=None):
     return _insert_bed(cfg, drum, table, particles, rng, min_count)
 
 
-def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> DrumResult:
+def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True, stop=None) -> DrumResult:
     """Run the drum simulation of `config` (module docstring) and measure its dynamic angle.
 
     Parameters
@@ -548,6 +557,10 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         raise to abort the run: the last checkpoint stays).
     resume : bool
         Resume from ``out_dir/checkpoint.npz`` when it belongs to the same configuration.
+    stop : threading.Event, optional
+        Once set (by a signal handler, another thread), the run writes a checkpoint at the next
+        millisecond of simulated time and raises `Stopped` (`seedcal simulate` sets it on
+        SIGTERM and Ctrl-C); while the trimmed bed re-settles, at the end of that instead.
 
     Raises `InputError` (naming the setting) for a bad configuration, and
     `dem_core.engine.SimulationError` (naming the step, time and body) when the run blows up.
@@ -647,6 +660,20 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         enabled = tty if progress is None else bool(progress)
         bar, user_progress = _Progress(total_steps * dt, enabled, log=progress is None and not tty), None
 
+    def stop_here(eng, phase, wall_s, save=True):
+        """Checkpoint and raise `Stopped` if a stop was asked for (between two steps: the
+        state is whole here, unlike at a KeyboardInterrupt's arbitrary moment)."""
+        if stop is None or not stop.is_set():
+            return
+        where = f"t = {eng.time_s:.6g} s (step {eng.step}, {phase})"
+        if not ck_steps:
+            raise Stopped(f"stopped at {where}; no checkpoint written (no output folder, or "
+                          f"output.checkpoint_every_s = 0)", None, eng.time_s)
+        if save:
+            _save_checkpoint(ckpt_path, eng, run, cfg_hash, wall_s, phase=phase)
+        raise Stopped(f"stopped at {where}; checkpoint {ckpt_path} written: the same command "
+                      f"resumes from it", ckpt_path, eng.time_s)
+
     def set_omega(step):  # `engine` is looked up at call time (the trimmed bed has a new one)
         k = step - fill_steps
         f = 0.0 if k <= 0 else (1.0 if spin_steps == 0 or k >= spin_steps else k / spin_steps)
@@ -699,6 +726,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
             bar(eng.time_s, eng.time_s, "filling")
             if user_progress:
                 user_progress(eng.time_s - fill_steps * dt, eng.time_s, total_steps * dt)
+            if eng.step < settle_end:   # (a trimmed bed re-settling is not a filling checkpoint)
+                stop_here(eng, "filling", run["engine_wall_s"] + time.perf_counter() - t0)
 
         def fill_checkpoint(eng):   # a big drum's fill is hours of CPU: not lost to a kill
             if eng.step < settle_end:
@@ -740,6 +769,7 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
             run["bed"] = _replace_bed_notes(run["bed"], trim_note)
         if ck_steps:   # the settled bed: a run killed later never fills again (the fill is a large
             _save_checkpoint(ckpt_path, engine, run, cfg_hash)   # part of a big drum's cost)
+        stop_here(engine, "turning", None, save=False)   # asked for while re-settling
     bed = run["bed"]
     notes += list(bed.notes)
 
@@ -779,6 +809,7 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True) -> D
         bar(eng.time_s, eng.time_s, "turning")
         if user_progress:
             user_progress(t_turn, eng.time_s, total_steps * dt)
+        stop_here(eng, "turning", run["engine_wall_s"] + time.perf_counter() - turn_t0)
         return False
 
     remaining = total_steps - engine.step

@@ -1,6 +1,7 @@
 """`seedcal simulate`: --help, one strict JSON object with every DESIGN.md field, outputs, exit 2."""
 import json
 
+import numpy as np
 import pytest
 
 from analysis.cli import main
@@ -77,3 +78,31 @@ def test_bad_input_exits_2_with_one_line(extra, words, capsys):
     assert code == 2
     assert text == ""
     assert err.count("\n") == 1 and words in err and "Traceback" not in err
+
+
+def test_sigterm_stops_with_a_checkpoint_and_the_same_command_resumes(tmp_path):
+    # a real process and a real signal: SIGTERM once the first (filling) checkpoint is on disk;
+    # exit status 128 + 15, a checkpoint at the step it stopped on, then a resumed run that ends
+    import signal
+    import subprocess
+    import sys
+    import time
+    argv = [sys.executable, "-m", "analysis.cli", "simulate", "--out", str(tmp_path), "--json"]
+    for kv in TINY + ["output.checkpoint_every_s=0.05", "output.snapshots=false"]:
+        argv += ["--set", kv]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ckpt = tmp_path / "checkpoint.npz"
+    t0 = time.monotonic()
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() - t0 < 600:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before its first checkpoint"
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=600)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert out == "" and "SIGTERM: stopping" in err and "resumes from it" in err
+    stopped_at = int(np.load(ckpt)["step"])
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    res = json.loads(done.stdout)
+    assert any("resumed from" in n and n.endswith(f"(step {stopped_at})") for n in res["notes"])
+    assert res["steps"] > stopped_at

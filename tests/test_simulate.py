@@ -192,6 +192,37 @@ def test_a_run_killed_while_filling_resumes_from_its_filling_checkpoint(tiny, tm
     assert res.bed.fill_ratio == full.bed.fill_ratio
 
 
+@pytest.mark.parametrize("at_s, phase", [(0.15, "filling"), (0.55, "turning")])
+def test_a_stop_request_checkpoints_the_step_it_stops_on(tiny, tmp_path, at_s, phase):
+    # `stop` set (as seedcal simulate's SIGTERM handler does) between two periodic checkpoints:
+    # the run writes one at the next observer call (1 ms) and raises Stopped; resumed, the
+    # same trajectory. 0.15 s is inside the 0.2 s fill, 0.55 s (of 0.9) is turning.
+    import threading
+    from dem_core.simulate import Stopped
+    cfg, _, full = tiny
+    stop = threading.Event()
+
+    def ask(t_turn, done, total):
+        if done > at_s:
+            stop.set()
+
+    with pytest.raises(Stopped) as info:
+        simulate_drum(cfg, out_dir=tmp_path, progress=ask, stop=stop)
+    assert info.value.checkpoint == tmp_path / "checkpoint.npz" and "resumes from it" in str(info.value)
+    z = np.load(info.value.checkpoint)
+    meta, step = json.loads(bytes(z["meta"]).decode()), int(z["step"])
+    assert meta["phase"] == phase
+    assert at_s < step * full.dt_s < at_s + 2.5e-3    # the next 1 ms observer call, not a 0.1 s one
+    assert info.value.time_s == pytest.approx(step * full.dt_s, rel=1e-12)
+    res = simulate_drum(cfg, out_dir=tmp_path, progress=False)
+    assert any("resumed from" in n and n.endswith(f"(step {step})") for n in res.notes)
+    np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
+    # without an output folder there is nothing to write: it says so
+    stop.set()
+    with pytest.raises(Stopped, match="no checkpoint written"):
+        simulate_drum(cfg, progress=False, stop=stop)
+
+
 def test_a_bed_on_a_frictionless_wall_is_reported_as_slipping():
     # no wall or cap friction at all: nothing drags the bed, it cannot turn with the drum
     # (with end caps, the angle read in the 6 mm slab behind the front cap)

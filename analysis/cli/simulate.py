@@ -1,7 +1,10 @@
 """`seedcal simulate`: one rotating-drum DEM run and its dynamic angle of repose (dem_core.simulate)."""
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
 
 from analysis.cli._common import output_folder
 from seedcal.errors import InputError
@@ -15,7 +18,9 @@ NAME=VALUE (dotted keys: drum.rpm=15, drum.wall=ABS, pairs.seed-seed.static_fric
 materials.seed.shear_modulus=1e6, time.duration_s=12; every key is listed in
 docs/simulate-config.md), --seed N. Presets: paper, reference, quick, smoke (docs/presets.md).
 With --out DIR the run writes angle_series.csv, particle dumps, PNG snapshots, result.json and
-a checkpoint; running the same command again resumes from the checkpoint.
+a checkpoint; running the same command again resumes from the checkpoint. SIGTERM or Ctrl-C
+stops the run at the next millisecond of simulated time with a checkpoint written there (exit
+status 128 + the signal's number); a second Ctrl-C quits at once.
 """
 
 
@@ -36,9 +41,33 @@ def register(sub):
     p.set_defaults(handler=run)
 
 
+@contextlib.contextmanager
+def _stop_on_signals():
+    """An Event that SIGTERM and SIGINT set (so that the run stops at a step boundary with a
+    checkpoint, not wherever the signal lands), the previous handlers put back afterwards. A
+    second SIGINT raises KeyboardInterrupt at once, for a user who cannot wait."""
+    stop = threading.Event()
+    stop.signum = 0
+
+    def handler(signum, frame):
+        if stop.is_set() and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        stop.signum = signum
+        stop.set()
+        print(f"seedcal simulate: {signal.Signals(signum).name}: stopping at the next millisecond "
+              f"of simulated time, with a checkpoint (Ctrl-C again quits at once)", file=sys.stderr)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield stop
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
 def run(args) -> int:
     from dem_core.presets import load_config
-    from dem_core.simulate import simulate_drum
+    from dem_core.simulate import Stopped, simulate_drum
 
     if args.seed is not None and args.seed < 0:
         raise InputError(f"--seed: must be >= 0, got {args.seed}")
@@ -48,7 +77,12 @@ def run(args) -> int:
     cfg = load_config(preset, config_file=args.config, sets=args.sets, seed=args.seed)
     if cfg.preset is None and args.preset is None:
         cfg = load_config("smoke", config_file=args.config, sets=args.sets, seed=args.seed)
-    res = simulate_drum(cfg, out_dir=args.out, resume=not args.no_resume)
+    with _stop_on_signals() as stop:
+        try:
+            res = simulate_drum(cfg, out_dir=args.out, resume=not args.no_resume, stop=stop)
+        except Stopped as exc:
+            print(f"seedcal simulate: {exc}", file=sys.stderr)
+            return 128 + stop.signum
     if args.json:
         sys.stdout.write(dumps(res.to_dict()) + "\n")
     else:
