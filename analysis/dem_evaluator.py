@@ -13,7 +13,9 @@ the packing-to-packing scatter. Responses (all finite floats, as `doe.campaign` 
 
 Each run writes its outputs (angle series, snapshots, result.json) into the empty folder the
 campaign gives it (``uses_run_dir``: ``DIR/runs/run-NNNNN``, `doe.campaign`); the folder is not
-part of the evaluator's identity (config hash).
+part of the evaluator's identity (config hash). Its checkpoint (``resume_files``) is kept when a
+campaign killed during the run is resumed: the run goes on from it (`simulate_drum` checks that
+it belongs to the same configuration) and ends with the uninterrupted run's result, bit for bit.
 
 Drum settings held in every run (a drum condition: ``drum.wall``, ``drum.rpm``,
 ``drum.fill_ratio``, any configuration key) come from `with_settings` or spec options with a
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dem_core.simulate import CHECKPOINT_NAME
 from seedcal.errors import InputError
 
 __all__ = ["DrumEvaluator", "make_dem_evaluator", "DEFAULT_PRESET"]
@@ -48,6 +51,7 @@ class DrumEvaluator:
 
     kind = "dem"
     uses_run_dir = True  # doe.campaign passes run_dir=DIR/runs/run-NNNNN
+    resume_files = (CHECKPOINT_NAME,)   # kept there for a killed run's next attempt
     responses = ("angle_deg", "angle_mean_deg", "angle_std_deg", "slipping")
 
     settable = None  # any configuration key can be held (`with_settings`)

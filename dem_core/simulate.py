@@ -46,7 +46,8 @@ flow measures per frame), ``dump_t<time>.csv`` (and ``.vtk`` with ``output.vtk``
 cross-section, spheres coloured by speed, the fitted surface line and angle drawn),
 ``result.json`` and ``checkpoint.npz`` (every ``output.checkpoint_every_s`` of simulated time
 during the fill, when the fill ends, and every ``output.checkpoint_every_s`` of turning; a run
-started again with the same configuration and ``out_dir`` resumes from it).
+started again with the same configuration and ``out_dir`` resumes from it, and continues the
+uninterrupted run's trajectory bit for bit).
 
 Overlaps: ``overlap_mean`` and ``overlap_max`` are sphere-sphere overlaps over the smaller
 radius of the pair, over the touching pairs of every frame (mean) and their largest value.

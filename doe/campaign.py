@@ -14,7 +14,10 @@ finite floats. It may carry these attributes (all optional):
 - ``uses_run_dir``: when true it is called as ``evaluator(params, seed, run_dir=PATH)`` with an
   empty folder ``DIR/runs/run-NNNNN`` for the run's files (series, snapshots); a run's files
   count only once the run is committed, and a re-run starts from an empty folder. With Dask,
-  PATH is on the client's disk: workers on other machines need it on a shared file system.
+  PATH is on the client's disk: workers on other machines need it on a shared file system;
+- ``resume_files``: with ``uses_run_dir``, names of files in that folder from which the
+  evaluator itself resumes an attempt that was killed, with the uninterrupted run's result
+  bit for bit (the DEM drum's checkpoint): a pending run's folder keeps them, and only them.
 
 It must be picklable when ``workers > 1`` (it is sent once to each worker process).
 
@@ -499,13 +502,17 @@ def run_dir_of(directory: str | os.PathLike, run: int) -> Path:
     return Path(directory) / "runs" / f"run-{int(run):05d}"
 
 
-def _fresh_run_dir(directory, run: int) -> str:
+def _fresh_run_dir(directory, run: int, keep=()) -> str:
     # files left by an attempt that was never committed (killed, failed) are not results:
-    # start the run in an empty folder
+    # start the run in an empty folder, but for `keep` (the evaluator's resume files of a
+    # killed attempt: hours of a big drum)
     d = run_dir_of(directory, run)
     if d.exists():
-        shutil.rmtree(d)
-    d.mkdir(parents=True)
+        for f in d.iterdir():
+            if f.name in keep and f.is_file():
+                continue
+            shutil.rmtree(f) if f.is_dir() and not f.is_symlink() else f.unlink()
+    d.mkdir(parents=True, exist_ok=True)
     return str(d)
 
 
@@ -680,8 +687,10 @@ def execute_pending(store: CampaignStore, directory, evaluator, responses, *, wo
     failed = [r for r in stored if r["status"] == "failed"]
     todo = [r for r in stored if r["status"] == "pending"] + (failed if retry_failed else [])
     todo.sort(key=lambda r: r["run"])
-    for r in todo:
-        r["run_dir"] = _fresh_run_dir(directory, r["run"]) if getattr(evaluator, "uses_run_dir", False) else None
+    keep = tuple(getattr(evaluator, "resume_files", ()))
+    for r in todo:   # a failed run is re-run from the start: its checkpoint could only fail again
+        r["run_dir"] = (_fresh_run_dir(directory, r["run"], keep if r["status"] == "pending" else ())
+                        if getattr(evaluator, "uses_run_dir", False) else None)
     if progress and hasattr(progress, "total"):
         progress.total = len(todo)
     try:

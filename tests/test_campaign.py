@@ -502,3 +502,45 @@ def test_run_files_go_to_a_fresh_folder_per_run(tmp_path, plan_file):
     seeds = {x["run"]: x["seed"] for x in r.status.runs}
     for run in range(1, 18):
         assert (run_dir_of(d, run) / "series.csv").read_text() == f"{seeds[run]}\n"
+
+
+def test_a_killed_runs_resume_files_are_kept_and_nothing_else(tmp_path, plan_file):
+    # an evaluator that resumes from its own checkpoint (`resume_files`, as the DEM drum does):
+    # after a kill (KeyboardInterrupt here) the pending run's folder keeps that file only; a
+    # failed run's retry starts in an empty folder (its checkpoint could only fail again)
+    from doe.campaign import run_dir_of
+
+    class Resuming(Counting):
+        uses_run_dir = True
+        resume_files = ("ckpt",)
+
+        def __init__(self, kill_at=None, fail_run_f=None):
+            super().__init__()
+            self.kill_at, self.fail_run_f, self.found = kill_at, fail_run_f, {}
+
+        def __call__(self, params, seed, run_dir):
+            from pathlib import Path
+            d = Path(run_dir)
+            self.found[d.name] = sorted(f.name for f in d.iterdir())
+            (d / "ckpt").write_text("half way\n")
+            (d / "partial.csv").write_text("not a result\n")
+            (d / "sub").mkdir(exist_ok=True)
+            if d.name == self.kill_at:
+                raise KeyboardInterrupt
+            if self.fail_run_f is not None and params["F"] == self.fail_run_f:
+                raise RuntimeError("diverged")
+            return {"y": params["F"]}
+
+    d = tmp_path / "c"
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(plan_file, d, Resuming(kill_at="run-00003"))
+    assert sorted(f.name for f in run_dir_of(d, 3).iterdir()) == ["ckpt", "partial.csv", "sub"]
+    again = Resuming(fail_run_f=0.3)
+    r = run_campaign(plan_file, d, again)
+    key = "run-00003"
+    assert again.found[key] == ["ckpt"]                     # the killed run's checkpoint, alone
+    assert all(v == [] for k, v in again.found.items() if k != key)
+    assert r.status.failed == 4
+    retry = Resuming()
+    r = run_campaign(plan_file, d, retry, retry_failed=True)
+    assert r.complete and len(retry.found) == 4 and all(v == [] for v in retry.found.values())

@@ -1,6 +1,7 @@
 """Kill -9 at random moments and resume (issue 6): every run present exactly once, committed
 once, and the results bitwise identical to an uninterrupted campaign with the same seed.
 Also: a second concurrent `seedcal run` on the same folder is refused while the first runs."""
+import json
 import signal
 import sqlite3
 import subprocess
@@ -83,3 +84,58 @@ def test_second_concurrent_run_is_refused(tmp_path, capsys):
     # the killed holder's lock is gone with it: the campaign resumes and completes
     assert main(["run", str(plan), "--dir", str(d), "--evaluator", f"surface:{fit}"]) == 0
     assert done_count(d) == 40
+
+
+TINY_DRUM = """\
+[particles]
+shape = "sphere"
+sphere_diameter_m = 0.004
+[drum]
+diameter_m = 0.05
+length_m = 0.012
+rpm = 30
+[time]
+fill_s = 0.2
+spin_up_s = 0.05
+duration_s = 0.6
+safety = 1.0
+[angle]
+frame_every_s = 0.01
+slab = "all"
+[output]
+checkpoint_every_s = 0.05
+snapshots = false
+"""
+
+
+def test_a_dem_run_killed_mid_run_resumes_from_its_checkpoint_bitwise(tmp_path):
+    # kill -9 of `seedcal run` during a DEM run once the run's checkpoint is on disk: the resumed
+    # campaign keeps that checkpoint (the evaluator's resume_files), the drum goes on from it, and
+    # the result is an uninterrupted campaign's, bitwise
+    (tmp_path / "tiny.toml").write_text(TINY_DRUM)
+    pd.DataFrame({"run": [1], "pairs.seed-304.rolling_friction": [0.02], "pairs.seed-seed.static_friction": [0.4],
+                  "pairs.seed-seed.rolling_friction": [0.02]}).to_csv(tmp_path / "plan.csv", index=False)
+    spec = f"dem,preset=smoke,config={tmp_path / 'tiny.toml'}"
+    args = ["run", str(tmp_path / "plan.csv"), "--evaluator", spec, "--seed", "11"]
+    ref_dir, d = tmp_path / "ref", tmp_path / "killed"
+    run_campaign(tmp_path / "plan.csv", ref_dir, make_evaluator(spec), seed=11)
+    ref = campaign_results(ref_dir).frame
+
+    ckpt = d / "runs" / "run-00001" / "checkpoint.npz"
+    proc = _cli(*args, "--dir", str(d))
+    deadline = time.monotonic() + 300
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before its first checkpoint: the test proves nothing"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert done_count(d) == 0 and ckpt.exists()
+    step = int(np.load(ckpt)["step"])
+
+    final = _cli(*args, "--dir", str(d))
+    assert final.wait(timeout=300) == 0, final.stderr.read().decode()
+    notes = json.loads((ckpt.parent / "result.json").read_text())["notes"]
+    assert any("resumed from" in n and n.endswith(f"(step {step})") for n in notes)
+    got = campaign_results(d).frame
+    assert [v.hex() for v in got["angle_deg"]] == [v.hex() for v in ref["angle_deg"]]
+    pd.testing.assert_frame_equal(got, ref, check_exact=True)

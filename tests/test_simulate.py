@@ -105,11 +105,13 @@ def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path):
     assert (tmp_path / "checkpoint.npz").is_file()
     res = simulate_drum(cfg, out_dir=tmp_path, progress=False)
     assert any("resumed from" in n for n in res.notes)
-    # the resumed run continues the same trajectory: same frames, same angles
+    # the resumed run continues the same trajectory: same frames, same angles, to the bit
     a = np.array(full.angle_series)
     b = np.array(res.angle_series)
     assert a.shape == b.shape
-    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
+    # bit for bit: the resumed engine rebuilds its neighbour list at once, but each body still
+    # sums its touching pairs in the same order (the list's order does not depend on when it was built)
+    np.testing.assert_array_equal(b, a)
     assert res.steps == full.steps
 
 
@@ -161,7 +163,7 @@ def test_a_run_killed_in_its_spin_up_resumes_from_the_settled_bed(tiny, tmp_path
     fill_end = round(full.params["turning_started_at_s"] / full.dt_s)
     assert any("resumed from" in n and n.endswith(f"(step {fill_end})") for n in res.notes)
     assert min(filled) >= 0.0       # no filling calls (their t_turn is negative)
-    np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(np.array(res.angle_series), np.array(full.angle_series))
     assert res.steps == full.steps and res.n_particles == full.n_particles
 
 
@@ -188,7 +190,7 @@ def test_a_run_killed_while_filling_resumes_from_its_filling_checkpoint(tiny, tm
     assert min(seen) > step * full.dt_s        # settled on from the checkpoint, not from 0
     assert res.steps == full.steps and res.n_particles == full.n_particles
     assert res.params["turning_started_at_s"] == fill_s
-    np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(np.array(res.angle_series), np.array(full.angle_series))
     assert res.bed.fill_ratio == full.bed.fill_ratio
 
 
@@ -216,7 +218,7 @@ def test_a_stop_request_checkpoints_the_step_it_stops_on(tiny, tmp_path, at_s, p
     assert info.value.time_s == pytest.approx(step * full.dt_s, rel=1e-12)
     res = simulate_drum(cfg, out_dir=tmp_path, progress=False)
     assert any("resumed from" in n and n.endswith(f"(step {step})") for n in res.notes)
-    np.testing.assert_allclose(np.array(res.angle_series), np.array(full.angle_series), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(np.array(res.angle_series), np.array(full.angle_series))
     # without an output folder there is nothing to write: it says so
     stop.set()
     with pytest.raises(Stopped, match="no checkpoint written"):
