@@ -161,13 +161,21 @@ def minus_reference(presets):
         print(f"  {name}: {v['minus_reference_deg']:+.2f} deg (SE {se_txt})")
 
 
+def _physics(values):
+    """A configuration's values without the ``output.*`` keys, which choose the files written
+    and the checkpoints taken, never the trajectory (a resumed run continues it bit for bit)."""
+    return {k: v for k, v in values.items() if not k.startswith("output.")}
+
+
 def committed_runs(paths):
     """The baseline runs in result files (``bench_presets.py --json`` or ``seedcal simulate
     --json``), each checked against the preset as it is now: a run whose config hash differs
-    from ``load_config(preset, seed=seed)``'s (a --set, or the preset changed since) is set aside.
+    from ``load_config(preset, seed=seed)``'s (a --set, or the preset changed since) is set aside,
+    unless only its ``output.*`` settings differ (a long run checkpointed more often: it is the
+    preset's run, recorded under the preset's hash).
     Returns (current runs, [(file, preset, seed, why) set aside])."""
     import json
-    from dem_core.presets import load_config
+    from dem_core.presets import _flatten, load_config
     kept, aside = [], []
     for path in paths:
         with open(path) as fh:
@@ -177,9 +185,15 @@ def committed_runs(paths):
         else:   # one `seedcal simulate --json`
             prm = d["params"]
             runs = [{"preset": prm["preset"], "seed": prm["provenance"]["seed"], "sets": [],
-                     "config_hash": prm["config_hash"], "angle_deg": d["angle_deg"], "regime": d["regime"]}]
+                     "config_hash": prm["config_hash"], "angle_deg": d["angle_deg"], "regime": d["regime"],
+                     "values": _flatten(prm["config"], str(path))}]
         for r in runs:
-            now = load_config(r["preset"], seed=r["seed"]).config_hash()
+            cfg = load_config(r["preset"], seed=r["seed"])
+            now = cfg.config_hash()
+            if (not r.get("sets") and r["config_hash"] != now and "values" in r
+                    and _physics(r["values"]) == _physics(cfg.values)):
+                r = dict(r, config_hash=now, run_config_hash=r["config_hash"])
+            r.pop("values", None)
             if r.get("sets") or r["config_hash"] != now:
                 aside.append((str(path), r["preset"], r["seed"],
                               f"settings {r['sets']}" if r.get("sets") else

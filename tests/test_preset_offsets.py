@@ -76,3 +76,29 @@ def test_shipped_offsets_are_the_committed_results(tmp_path):
     angles = [r["angle_deg"] for r in smoke["runs"]]
     assert shipped["offsets"]["smoke"]["angle_deg"] == pytest.approx(sum(angles) / len(angles), abs=1e-12)
     assert P.measured_offset("smoke")["minus_reference_deg"] == shipped["offsets"]["smoke"]["minus_reference_deg"]
+
+
+def test_a_run_that_differs_only_in_output_settings_counts_as_the_presets(tmp_path):
+    # paper is run in parts with checkpoints every 0.25 s (--set output.checkpoint_every_s): its
+    # config hash is not the preset's, but output.* writes files and never moves the trajectory,
+    # so the run counts as the preset's (under the preset's hash); a physics --set does not
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import bench_presets as B
+    finally:
+        sys.path.pop(0)
+    d = json.loads((ROOT / "benchmarks" / "results" / "reference_baseline.json").read_text())
+    now = P.load_config("reference", seed=1).config_hash()
+    assert d["params"]["config_hash"] == now
+    files = {}
+    for name, section, key, value in (("out", "output", "checkpoint_every_s", 0.25), ("rpm", "drum", "rpm", 15)):
+        e = json.loads(json.dumps(d))
+        e["params"]["config"][section][key] = value
+        e["params"]["config_hash"] = P.config_hash(P._flatten(e["params"]["config"], name))
+        assert e["params"]["config_hash"] != now
+        files[name] = tmp_path / f"{name}.json"
+        files[name].write_text(json.dumps(e))
+    kept, aside = B.committed_runs([files["out"], files["rpm"]])
+    assert [(k["file"], k["config_hash"]) for k in kept] == [(str(files["out"]), now)]
+    assert kept[0]["run_config_hash"] != now and kept[0]["angle_deg"] == d["angle_deg"]
+    assert [(a[0], a[1]) for a in aside] == [(str(files["rpm"]), "reference")]
