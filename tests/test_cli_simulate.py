@@ -106,3 +106,22 @@ def test_sigterm_stops_with_a_checkpoint_and_the_same_command_resumes(tmp_path):
     res = json.loads(done.stdout)
     assert any("resumed from" in n and n.endswith(f"(step {stopped_at})") for n in res["notes"])
     assert res["steps"] > stopped_at
+
+
+def test_simulate_runs_from_a_thread_that_may_not_set_signal_handlers(tmp_path):
+    # signal.signal works in the main thread only: from another thread (a GUI, a server) the
+    # command runs without the SIGTERM handler instead of failing
+    import threading
+    got = {}
+
+    def go():
+        import contextlib
+        import io
+        with contextlib.redirect_stdout(io.StringIO()) as out:
+            got["code"] = main(["simulate", "--json", *sum((["--set", kv] for kv in TINY), [])])
+        got["out"] = out.getvalue()
+
+    t = threading.Thread(target=go)
+    t.start()
+    t.join(600)
+    assert got["code"] == 0 and json.loads(got["out"])["angle_deg"] is not None

@@ -57,6 +57,9 @@ def _stop_on_signals():
         print(f"seedcal simulate: {signal.Signals(signum).name}: stopping at the next millisecond "
               f"of simulated time, with a checkpoint (Ctrl-C again quits at once)", file=sys.stderr)
 
+    if threading.current_thread() is not threading.main_thread():   # (only it may set handlers)
+        yield stop
+        return
     previous = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         yield stop
