@@ -79,7 +79,6 @@ __all__ = ["DrumCase", "ExportResult", "export_case", "calibration_overrides", "
 FORMATS = ("liggghts", "csv", "yade")
 DECK_NAME = "in.drum"
 DUMP_NAME = "dump.drum"
-_RAMP_EVERY_S = 1e-3        # the observer interval of dem_core.simulate (step counts are multiples)
 _E_SOFT, _E_HARD = 5e6, 1e9  # LIGGGHTS-PUBLIC 3.8's Young's modulus checks [Pa]
 
 
@@ -236,20 +235,10 @@ def calibration_overrides(calibration: Mapping) -> dict:
 
 def _steps(cfg, dt) -> dict:
     """Step counts of the phases, as `dem_core.simulate.simulate_drum` rounds them."""
-    base = max(1, int(round(_RAMP_EVERY_S / dt)))
-
-    def steps_of(seconds, at_least=0):
-        return max(at_least, base * int(round(seconds / (base * dt))))
-    fill = steps_of(cfg["time.fill_s"])
-    spin = steps_of(cfg["time.spin_up_s"])
-    frame = steps_of(cfg["angle.frame_every_s"], base)
-    n_frames = int(round((cfg["time.duration_s"] - spin * dt) / (frame * dt)))
-    if n_frames < 1:
-        raise InputError(f"time.duration_s: {cfg['time.duration_s']:g} s leaves no turning time after the "
-                         f"spin-up of {cfg['time.spin_up_s']:g} s")
-    turning = spin + n_frames * frame
-    return {"fill": fill, "spin_up": spin, "turning": turning, "frame_every": frame,
-            "frames": n_frames, "total": fill + turning}
+    from dem_core.simulate import phase_steps
+    steps = phase_steps(cfg, dt)
+    steps.pop("base")
+    return steps
 
 
 def _engine_time_step(cfg, table, walls, particles, material_id) -> float:

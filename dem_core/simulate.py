@@ -518,6 +518,30 @@ def _insert_bed(cfg, drum, table, particles, rng, min_count):
     return state, _placed(particles, state.n_bodies)
 
 
+def _steps_of(seconds, base, dt, at_least=0):
+    """Steps of `dt` in `seconds`, a whole number of `base` (the observer interval), >= at_least."""
+    return max(at_least, base * int(round(seconds / (base * dt))))
+
+
+def phase_steps(cfg, dt) -> dict:
+    """The step counts of a run's phases at step `dt` [s], in whole observer intervals (``base``,
+    about 1 ms): ``fill`` (before any trim's re-settling), ``spin_up``, ``frame_every``,
+    ``frames`` and ``turning`` (spin-up and the frames: it ends on a frame), ``total`` (fill and
+    turning). One rule for `simulate_drum` and the decks `dem_core.export` writes."""
+    base = max(1, int(round(_RAMP_EVERY_S / dt)))
+    fill = _steps_of(cfg["time.fill_s"], base, dt)
+    spin = _steps_of(cfg["time.spin_up_s"], base, dt)
+    frame = _steps_of(cfg["angle.frame_every_s"], base, dt, base)
+    # the turning ends on a frame (the duration is rounded to whole frame intervals after spin-up)
+    n_frames = int(round((cfg["time.duration_s"] - spin * dt) / (frame * dt)))
+    if n_frames < 1:
+        raise InputError(f"time.duration_s: {cfg['time.duration_s']:g} s leaves no turning time after "
+                         f"the spin-up of {cfg['time.spin_up_s']:g} s")
+    turning = spin + n_frames * frame
+    return {"base": base, "fill": fill, "spin_up": spin, "turning": turning, "frame_every": frame,
+            "frames": n_frames, "total": fill + turning}
+
+
 def _placed(particles, n):
     """`particles` cut to its first `n` bodies: those `insert_bodies` placed when an overfill
     jammed (it places them in order), as a bed resumed from a filling checkpoint holds."""
@@ -622,21 +646,16 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True, stop
     state = engine.state
     # every step count is a multiple of `base` (about 1 ms: the spin-up ramp's update), so one
     # observer interval serves the ramp, the frames, the checkpoints and the dumps
-    base = max(1, int(round(_RAMP_EVERY_S / dt)))
+    phases = phase_steps(cfg, dt)
+    base = phases["base"]
 
     def steps_of(seconds, at_least=0):
-        return max(at_least, base * int(round(seconds / (base * dt))))
-    fill_steps = steps_of(cfg["time.fill_s"])
+        return _steps_of(seconds, base, dt, at_least)
     resettle_steps = steps_of(_RESETTLE_S, base) if trim else 0
-    fill_steps += resettle_steps
-    spin_steps = steps_of(cfg["time.spin_up_s"])
-    frame_steps = steps_of(cfg["angle.frame_every_s"], base)
-    # the turning ends on a frame (the duration is rounded to whole frame intervals after spin-up)
-    n_frames = int(round((cfg["time.duration_s"] - spin_steps * dt) / (frame_steps * dt)))
-    if n_frames < 1:
-        raise InputError(f"time.duration_s: {cfg['time.duration_s']:g} s leaves no turning time after "
-                         f"the spin-up of {cfg['time.spin_up_s']:g} s")
-    turn_steps = spin_steps + n_frames * frame_steps
+    fill_steps = phases["fill"] + resettle_steps
+    spin_steps = phases["spin_up"]
+    frame_steps = phases["frame_every"]
+    turn_steps = phases["turning"]
     ck_every = cfg["output.checkpoint_every_s"]
     ck_steps = steps_of(ck_every, base) if (ck_every and out is not None) else 0
     dump_steps = {}
