@@ -176,6 +176,7 @@ def committed_runs(paths):
     Returns (current runs, [(file, preset, seed, why) set aside])."""
     import json
     from dem_core.presets import _flatten, load_config
+    from seedcal.errors import InputError
     kept, aside = [], []
     for path in paths:
         with open(path) as fh:
@@ -185,8 +186,11 @@ def committed_runs(paths):
         else:   # one `seedcal simulate --json`
             prm = d["params"]
             runs = [{"preset": prm["preset"], "seed": prm["provenance"]["seed"], "sets": [],
-                     "config_hash": prm["config_hash"], "angle_deg": d["angle_deg"], "regime": d["regime"],
-                     "values": _flatten(prm["config"], str(path))}]
+                     "config_hash": prm["config_hash"], "angle_deg": d["angle_deg"], "regime": d["regime"]}]
+            try:   # (a key no longer known: compared by hash alone)
+                runs[0]["values"] = _flatten(prm["config"], str(path))
+            except InputError:
+                pass
         for r in runs:
             cfg = load_config(r["preset"], seed=r["seed"])
             now = cfg.config_hash()
