@@ -55,8 +55,8 @@ history, keyed by sphere ids, survives the wrap.
 Splitting the pair stage between threads: `pair_owners(pairs, sphere_body, nb, T)` gives each
 of T owners (threads) a contiguous run of bodies, ``bodies[t]:bodies[t + 1]`` (about equal
 shares of the work, each body weighing its pairs' sides plus its spheres: the owner also moves
-its bodies and tests their spheres against the walls), and with them the run of pairs whose sphere i lies in one of
-those bodies, ``first[t]:first[t + 1]`` (pairs are sorted by i, spheres by body). A pair whose
+its bodies and tests their spheres against the walls), and with them the run of pairs whose
+sphere i lies in one of those bodies, ``first[t]:first[t + 1]`` (pairs are sorted by i, spheres by body). A pair whose
 sphere j lies in a later owner's body is a crossing pair: ``cross`` lists them in pair order
 (``cross_first[t]:cross_first[t + 1]`` are owner t's), and ``cross_body[cross_body_first[b]:
 cross_body_first[b + 1]]`` are the crossing pairs (indices into ``cross``) of body b on the
