@@ -146,9 +146,11 @@ def _offset(preset, changed) -> tuple:
         return None, f"not known: no current measurement of {preset} against reference (dem_core/preset_offsets.json)"
     se = rec.get("minus_reference_se_deg")
     ref = rec["reference"]
+    # an SE needs several packings of both presets: say which one has a single packing
+    single = " and ".join(n for n, r in ((preset, rec), ("reference", ref)) if len(r["seeds"]) < 2)
     return rec["minus_reference_deg"], (
         f"{preset} - reference at the study's baseline: {rec['minus_reference_deg']:+.2f} deg"
-        + (f" (SE {se:.2f})" if se is not None else " (no SE: reference has one packing)")
+        + (f" (SE {se:.2f})" if se is not None else f" (no SE: {single or 'a preset'} has one packing)")
         + f"; {preset}: {len(rec['seeds'])} packing(s), {', '.join(sorted(set(rec['regimes'])))}; reference: "
         f"{len(ref['seeds'])} packing(s), {', '.join(sorted(set(ref['regimes'])))}; measured "
         f"{rec['measured'].get('date', '?')} ({rec['measured'].get('command', '')})")

@@ -51,6 +51,7 @@ def test_dem_evaluator_states_the_offset(offsets_file):
     ev = DrumEvaluator("smoke")
     assert ev.offset_vs_reference_deg == -1.5 == ev.fidelity["offset_vs_reference_deg"]
     assert "-1.50 deg" in ev.fidelity["offset_detail"] and "reference: 1 packing(s), slipping" in ev.fidelity["offset_detail"]
+    assert "(no SE: reference has one packing)" in ev.fidelity["offset_detail"]
     changed = DrumEvaluator("smoke", settings={"drum.rpm": 15})   # another drum: the baseline offset is not its
     assert changed.offset_vs_reference_deg is None and "not known for these settings" in changed.fidelity["offset_detail"]
     assert DrumEvaluator("reference").offset_vs_reference_deg == 0.0
@@ -76,6 +77,13 @@ def test_shipped_offsets_are_the_committed_results(tmp_path):
     angles = [r["angle_deg"] for r in smoke["runs"]]
     assert shipped["offsets"]["smoke"]["angle_deg"] == pytest.approx(sum(angles) / len(angles), abs=1e-12)
     assert P.measured_offset("smoke")["minus_reference_deg"] == shipped["offsets"]["smoke"]["minus_reference_deg"]
+    # a preset with one packing against a reference with three: the missing SE is the preset's
+    from analysis.dem_evaluator import DrumEvaluator
+    for name, rec in shipped["offsets"].items():
+        detail = DrumEvaluator(name).fidelity["offset_detail"]
+        assert f"{rec['minus_reference_deg']:+.2f} deg" in detail
+        if len(rec["seeds"]) == 1:
+            assert f"(no SE: {name} has one packing)" in detail
 
 
 def test_a_run_that_differs_only_in_output_settings_counts_as_the_presets(tmp_path):
