@@ -25,7 +25,8 @@
 # study: 10 r/min) for 1.5 s, with its end caps (not a periodic slice). Its angle says
 # nothing about the study's 38.6 deg; `seedcal simulate --preset reference` is the full drum
 # at a scaled shear modulus (about an hour on two cores; its bed slips on the wall at 37.0 deg,
-# docs/presets.md), `paper` the study's own set-up (about 11 h).
+# docs/presets.md), `paper` the study's own set-up (about 3.5 h here, resumable; its bed slips
+# too, at 39.4 deg).
 
 # %%
 import tempfile
