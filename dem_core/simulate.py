@@ -110,7 +110,8 @@ class DrumResult(SummaryMixin):
     wall_s : float [s] (the whole call); sphere_steps_per_s : float
     overlap_mean, overlap_max : float, sphere-pair overlap over the smaller radius [-]
     params : dict, everything that defined the run (configuration, drum, materials, time step,
-        engine settings, the settled bed, provenance)
+        engine settings, the settled bed, provenance; ``parts``: the step each part of a resumed
+        run started from, when, and its code's commit)
     notes : tuple of str
     series : AngleSeriesResult; regime_result : RegimeResult; bed : BedReport
     frames : DataFrame of the angle frames (time, angle, flow measures)
@@ -391,11 +392,43 @@ def _save_checkpoint(path, engine, run, cfg_hash, engine_wall_s=None, phase="tur
             "dt_s": engine.dt_s,
             "phase": phase, "bed": None if run["bed"] is None else run["bed"].to_dict(),
             "frame_errors": run["frame_errors"],
-            "dumped": sorted(run["dumped"]), "sphere_steps_before_trim": run.get("sphere_steps_before_trim", 0)}
+            "dumped": sorted(run["dumped"]), "sphere_steps_before_trim": run.get("sphere_steps_before_trim", 0),
+            "parts": run["parts"]}
     arrays["meta"] = np.frombuffer(dumps(meta).encode("utf-8"), dtype=np.uint8)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
+
+
+def _parts(loaded, dt):
+    """The run's parts so far, this process's last: the step and time it started from, when
+    (UTC), and the code it ran (`seedcal.provenance.source_commit`). A resumed run continues
+    the uninterrupted trajectory bit for bit only where every part ran the same code."""
+    from datetime import datetime, timezone
+    from seedcal import __version__
+    from seedcal.provenance import source_commit
+    earlier, step = [], 0
+    if loaded is not None:
+        arrays, meta = loaded
+        step = int(arrays["step"])
+        # (a checkpoint from before the parts were recorded: what ran before it is not known)
+        earlier = list(meta.get("parts") or [{"from_step": 0, "from_t_s": 0.0, "started_utc": None,
+                                               "seedcal_version": None, "commit": None}])
+    return earlier + [{"from_step": step, "from_t_s": step * dt,
+                       "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                       "seedcal_version": __version__, "commit": source_commit()}]
+
+
+def _parts_note(parts):
+    """A note where a run's parts may have run different code (None where they cannot have)."""
+    commits = [p["commit"] for p in parts]
+    if len(parts) < 2 or (len(set(commits)) == 1 and None not in commits
+                          and not commits[0].endswith("+dirty")):
+        return None
+    known = ", ".join(f"t = {p['from_t_s']:.4g} s: {(p['commit'] or 'unrecorded')[:12]}"
+                      + ("+dirty" if (p["commit"] or "").endswith("+dirty") else "") for p in parts)
+    return (f"run in {len(parts)} parts whose code may differ ({known}; params.parts): a resumed "
+            f"run is the uninterrupted one bit for bit only where every part ran the same code")
 
 
 def _load_checkpoint(path, cfg_hash):
@@ -670,7 +703,8 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True, stop
     total_steps = fill_steps + turn_steps
 
     run = {"frames": [], "ov_sum": 0.0, "ov_n": 0, "ov_max": 0.0, "engine_wall_s": 0.0,
-           "frame_errors": 0, "dumped": set(), "turn_step0": fill_steps, "bed": None}
+           "frame_errors": 0, "dumped": set(), "turn_step0": fill_steps, "bed": None,
+           "parts": _parts(loaded, dt)}
     files = {}
     snapshots = {}
     if callable(progress):
@@ -886,7 +920,11 @@ def simulate_drum(config=None, *, out_dir=None, progress=None, resume=True, stop
               "drum": drum.to_dict(), "filling": filling.to_dict(), "particles": particles.to_dict(),
               "interactions": table.to_dict(), "time_step": engine.time_step.to_dict(),
               "engine": ecfg.to_dict(), "slab_m": None if slab is None else list(slab),
-              "turning_started_at_s": fill_steps * dt, "provenance": stamp(cfg.values, seed)}
+              "turning_started_at_s": fill_steps * dt, "provenance": stamp(cfg.values, seed),
+              "parts": run["parts"]}
+    why = _parts_note(run["parts"])
+    if why:
+        notes.append(why)
 
     if out is not None:
         from seedcal.atomic import atomic_path, write_text

@@ -90,7 +90,8 @@ def test_tiny_run_has_every_design_field_and_consistent_numbers(tiny):
     assert fig.axes
 
 
-def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path):
+def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path, monkeypatch):
+    import seedcal.provenance as prov
     cfg, _, full = tiny
 
     class Killed(Exception):
@@ -100,11 +101,21 @@ def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path):
         if t_turn > 0.25:
             raise Killed
 
+    monkeypatch.setattr(prov, "source_commit", lambda: "a" * 40)   # the code of the first part
     with pytest.raises(Killed):
         simulate_drum(cfg, out_dir=tmp_path, progress=kill)
     assert (tmp_path / "checkpoint.npz").is_file()
+    step = int(np.load(tmp_path / "checkpoint.npz")["step"])
+    monkeypatch.setattr(prov, "source_commit", lambda: "b" * 40)   # resumed on other code
     res = simulate_drum(cfg, out_dir=tmp_path, progress=False)
     assert any("resumed from" in n for n in res.notes)
+    # each part is recorded with the code it ran, and a mix of code is said
+    parts = res.params["parts"]
+    assert [(p["from_step"], p["commit"]) for p in parts] == [(0, "a" * 40), (step, "b" * 40)]
+    assert parts[1]["from_t_s"] == step * res.dt_s and parts[1]["started_utc"] >= parts[0]["started_utc"]
+    assert any(n.startswith("run in 2 parts whose code may differ") and "aaaaaaaaaaaa" in n for n in res.notes)
+    assert not any("whose code may differ" in n for n in full.notes)
+    assert len(full.params["parts"]) == 1 and full.params["parts"][0]["from_step"] == 0
     # the resumed run continues the same trajectory: same frames, same angles, to the bit
     a = np.array(full.angle_series)
     b = np.array(res.angle_series)
@@ -167,7 +178,8 @@ def test_a_run_killed_in_its_spin_up_resumes_from_the_settled_bed(tiny, tmp_path
     assert res.steps == full.steps and res.n_particles == full.n_particles
 
 
-def test_a_run_killed_while_filling_resumes_from_its_filling_checkpoint(tiny, tmp_path):
+def test_a_run_killed_while_filling_resumes_from_its_filling_checkpoint(tiny, tmp_path, monkeypatch):
+    import seedcal.provenance as prov
     # the fill writes a checkpoint every output.checkpoint_every_s (0.1 s) too: killed at 0.15 s
     # of its 0.2 s fill, the resumed run does not insert again but settles on from 0.1 s, and
     # the trajectory is the uninterrupted run's
@@ -178,15 +190,19 @@ def test_a_run_killed_while_filling_resumes_from_its_filling_checkpoint(tiny, tm
         if done > 0.15:
             raise KeyboardInterrupt
 
+    monkeypatch.setattr(prov, "source_commit", lambda: "c" * 40)   # both parts on the same code
     with pytest.raises(KeyboardInterrupt):
         simulate_drum(cfg, out_dir=tmp_path, progress=kill)
     z = np.load(tmp_path / "checkpoint.npz")
     meta, step = json.loads(bytes(z["meta"]).decode()), int(z["step"])
     assert meta["phase"] == "filling" and meta["bed"] is None
+    assert [p["from_step"] for p in meta["parts"]] == [0]
     assert step * full.dt_s == pytest.approx(0.1, abs=2e-3)    # whole observer intervals
     seen = []
     res = simulate_drum(cfg, out_dir=tmp_path, progress=lambda t, d, n: seen.append(d))
     assert any("while filling" in n and n.endswith(f"(step {step})") for n in res.notes)
+    assert [(p["from_step"], p["commit"]) for p in res.params["parts"]] == [(0, "c" * 40), (step, "c" * 40)]
+    assert not any("whose code may differ" in n for n in res.notes)
     assert min(seen) > step * full.dt_s        # settled on from the checkpoint, not from 0
     assert res.steps == full.steps and res.n_particles == full.n_particles
     assert res.params["turning_started_at_s"] == fill_s
