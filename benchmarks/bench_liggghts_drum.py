@@ -21,8 +21,7 @@ the two codes' runs alternate: seedcal's bed is filled first, in a process that 
 (``shell``) while the benchmark stops all its processes and has seedcal time one run. Each pair
 of runs thus sees the machine in the same minute, and the median of the pairs' ratios is printed
 beside the ratio of the fastest runs: on this shared VM a code's rate moves by up to 30 % (once
-1.9x) between processes minutes apart, but much less between two runs seconds apart
-(docs/notes/2026-12-liggghts-comparison-log.md). ``--blocks`` times all of LIGGGHTS's runs
+1.9x) between processes minutes apart, but much less between two runs seconds apart. ``--blocks`` times all of LIGGGHTS's runs
 first and then all of seedcal's, each in one process, as before. LIGGGHTS runs with 1 and 2 MPI ranks (``mpirun -np``,
 a fill each); seedcal with 1 and 2 Numba threads in one process per threading layer
 (``--layers``, default tbb and omp; the bed is filled once per process, on one thread, the same
@@ -54,9 +53,7 @@ One rank / one thread is also timed in CPU seconds (LIGGGHTS: utime + stime of i
 read from /proc when the timed run starts and ends; seedcal: `time.process_time`), which a
 loaded machine does not distort the way it distorts wall time.
 
-The current results and how to rerun them: docs/liggghts-comparison.md; the runs in the order
-they were made (speed, profiles, steady angles over packings, the wall mesh):
-docs/notes/2026-12-liggghts-comparison-log.md.
+The current results and how to rerun them: docs/liggghts-comparison.md.
 """
 from __future__ import annotations
 
