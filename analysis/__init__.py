@@ -40,10 +40,10 @@ _PUBLIC = {
     "Goal": "analysis.desirability", "optimize": "analysis.desirability",
     "OptimizationResult": "analysis.desirability", "maximize_desirability": "analysis.desirability",
     "fit_gaussian_process": "analysis.gp",
-    "load_calibration": "analysis.calibrate",
-    "CalibrationResult": "analysis.calibrate", "FreeParameter": "analysis.calibrate",
-    "study_parameters": "analysis.calibrate", "study_target": "analysis.calibrate",
-    "study_evaluator": "analysis.calibrate",
+    "load_calibration": "analysis.calibration_files",
+    "CalibrationResult": "analysis.calibrate", "FreeParameter": "analysis.parameters",
+    "study_parameters": "analysis.study", "study_target": "analysis.study",
+    "study_evaluator": "analysis.study",
     "write_calibration_report": "analysis.report",
 }
 

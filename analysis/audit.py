@@ -42,6 +42,8 @@ from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
+from analysis.anova import anova_table
+from analysis.rsm import fit_response_surface
 
 __all__ = ["audit", "AuditResult", "Printed", "parse_printed", "internal_checks"]
 
@@ -462,7 +464,6 @@ class AuditResult(SummaryMixin):
 # --------------------------------------------------------------------------------------------
 def _ss_vector(fit, y, sources):
     """Published-SS sources' values for response vector y (design fixed): fast, no refit."""
-    from analysis.anova import anova_table
     a = anova_table(fit.X, y, fit.column_term, fit.terms, ss_type=fit.ss_type, block_X=getattr(fit, "_block_X", None),
                     point_keys=fit._point_keys())
     t = a.table.set_index("source")["ss"]
@@ -492,7 +493,6 @@ def audit(data: pd.DataFrame, response: str, published: Mapping, factors=None, m
     factor_cells : bool
         Also try each factor cell at the other levels of its column.
     """
-    from analysis.rsm import fit_response_surface
 
     pub = _published(published)
     flat = _flat_published(pub)

@@ -61,178 +61,38 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from analysis.calibrate_adaptive import adaptive_options, adaptive_stages
 from analysis.calibration_defaults import (DEFAULT_EVALUATOR, DEFAULT_EVALUATOR_REASON, DEFAULT_IF_UNREACHABLE,
                                            IF_UNREACHABLE, default_workers)
-from doe.campaign import campaign_folder, campaign_results, run_campaign, run_seed
+from analysis.calibration_files import CONFIG_NAME, REPORT_NAME, RESULT_NAME, STAGE_DIRS, CalibrationIncomplete
+from analysis.canonical import canonical_analysis
+from analysis.diagnostics import box_cox, diagnostics
+from analysis.evaluators import make_evaluator
+from analysis.fit_summary import fit_summary
+from analysis.inversion import invert
+from analysis.parameters import FreeParameter, evaluator_domain, resolve_names, split_fixed
+from analysis.reduction import backward_elimination
+from analysis.report import answer_lines, write_calibration_report
+from analysis.rsm import fit_response_surface
+from analysis.study import study_fixed, study_parameters, study_target
+from doe.box_behnken import box_behnken
+from doe.campaign import campaign_folder, campaign_results, campaign_status, run_campaign, run_seed
+from doe.campaign_store import CampaignStore
+from doe.central_composite import central_composite
 from doe.factors import Factor
+from doe.single_factor import single_factor
 from seedcal import data as sdata
 from seedcal.atomic import write_text
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash, stamp
-from seedcal.results import SummaryMixin
+from seedcal.results import ResultFile, records
 
-__all__ = ["FreeParameter", "study_parameters", "study_target", "study_fixed", "study_evaluator",
-           "narrow_range", "calibrate", "load_calibration", "CalibrationResult", "CalibrationIncomplete",
-           "STAGE_DIRS", "CONFIG_NAME", "RESULT_NAME", "REPORT_NAME"]
+__all__ = ["narrow_range", "calibrate", "reload", "CalibrationResult"]
 
-STAGE_DIRS = {"screening": "1_screening", "design": "2_design", "validation": "3_validation"}
-CONFIG_NAME = "calibration.config.json"
-RESULT_NAME = "calibration.json"
-REPORT_NAME = "report.html"
 DESIGNS = ("box_behnken", "central_composite", "adaptive")
 MIN_VALIDATION = 3
 _STAGE_SEED_KEY = {"screening": 1001, "design": 1002, "validation": 1003}
-
-
-class CalibrationIncomplete(RuntimeError):
-    """A stage's campaign has failed runs: the calibration cannot go on (exit 1 on the CLI)."""
-
-
-# ------------------------------------------------------------------------------------------
-# inputs
-# ------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class FreeParameter:
-    """One contact parameter to calibrate.
-
-    Attributes
-    ----------
-    name : str
-        Symbol, the plan column (``E``).
-    key : str
-        Configuration key of the DEM (``pairs.seed-304.rolling_friction``).
-    description : str
-    levels : tuple of float
-        Screening levels, ascending [-].
-    baseline : float
-        Value held while another parameter is swept [-].
-    units : str
-    """
-
-    name: str
-    key: str
-    description: str
-    levels: tuple
-    baseline: float
-    units: str = ""
-
-    def __post_init__(self):
-        if not isinstance(self.name, str) or not self.name.strip() or "__" in self.name:
-            raise InputError(f"free parameter name {self.name!r}: a non-empty name without '__' is needed")
-        try:
-            lv = tuple(sorted(float(v) for v in self.levels))
-            base = float(self.baseline)
-        except (TypeError, ValueError):
-            raise InputError(f"free parameter {self.name!r}: levels and baseline must be numbers") from None
-        if len(lv) < 2 or len(set(lv)) != len(lv) or not all(math.isfinite(v) for v in lv):
-            raise InputError(f"free parameter {self.name!r}: needs at least two distinct finite levels, got {list(lv)}")
-        if not math.isfinite(base) or not lv[0] <= base <= lv[-1]:
-            raise InputError(f"free parameter {self.name!r}: baseline {base:g} outside its levels {lv[0]:g}..{lv[-1]:g}")
-        object.__setattr__(self, "levels", lv)
-        object.__setattr__(self, "baseline", base)
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "key": self.key, "description": self.description,
-                "levels": list(self.levels), "baseline": self.baseline, "units": self.units}
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "FreeParameter":
-        return cls(name=d["name"], key=d.get("key", d["name"]), description=d.get("description", ""),
-                   levels=tuple(d["levels"]), baseline=d["baseline"], units=d.get("units", ""))
-
-
-def study_parameters() -> tuple[FreeParameter, ...]:
-    """E, F, G of the study's screening (section 4.3.2) from ``data/single_factor_levels.toml``."""
-    sf = sdata.load_properties("single_factor_levels")
-    out = []
-    for sym, d in sf["factors"].items():
-        out.append(FreeParameter(name=sym, key=f"pairs.{d['pair']}.{d['parameter']}", description=d["name"],
-                                 levels=tuple(d["levels"]), baseline=d["baseline"]))
-    return tuple(out)
-
-
-def study_target() -> dict:
-    """The physical dynamic angle of repose and its conditions (``data/target_angle.toml``)."""
-    t = sdata.load_properties("target_angle")
-    return {"response": "angle_deg", "value": float(t["angle_deg"]), "repeats": int(t["repeats"]),
-            "sd_published": bool(t.get("sd_published", False)), "conditions": dict(t["conditions"]),
-            "source": t["source"], "definition": t.get("definition", "")}
-
-
-def study_fixed() -> dict:
-    """Equation 3's fixed factor: seed-seed rolling friction G (``data/calibrated_parameters.toml``)."""
-    opt = sdata.load_properties("calibrated_parameters")["optimization"]
-    return {k[: -len("_fixed")]: float(v) for k, v in opt.items() if k.endswith("_fixed")}
-
-
-def _study_table9() -> tuple[pd.DataFrame, dict]:
-    """Table 9 with the audit's single-cell reconciliation (recorded in data/), and the record."""
-    t9 = sdata.load_table("table9_bbd_angles")
-    rec = sdata.load_properties("table10_fit_statistics").get("table9_reconstruction", {})
-    t9 = t9.assign(angle_deg=t9["angle_deg"].astype(float))
-    if rec:
-        t9.loc[t9["run"] == int(rec["run"]), "angle_deg"] = float(rec["angle_deg_reproducing_table10"])
-    return t9, rec
-
-
-def study_evaluator(noise: bool | float = True):
-    """The study's response surface as an evaluator (module docstring).
-
-    Parameters
-    ----------
-    noise : bool or float
-        True: Gaussian noise with the standard deviation of Table 9's centre replicates (the
-        study's pure error) [deg]; False or 0: the bare surface; a number: that SD [deg].
-    """
-    from analysis.evaluators import SurfaceEvaluator
-    from analysis.reproduce import study_factors
-    from analysis.rsm import fit_response_surface
-
-    t9, rec = _study_table9()
-    factors = study_factors()
-    fit = fit_response_surface(t9, "angle_deg", factors, model="quadratic", where="table9_bbd_angles")
-    if noise is True:
-        centre = np.ones(len(t9), dtype=bool)
-        for f in factors:
-            centre &= np.isclose(t9[f.name].to_numpy(dtype=float), f.centre)
-        sd = float(np.std(t9.loc[centre, "angle_deg"].to_numpy(), ddof=1))
-    elif noise is False:
-        sd = 0.0
-    else:
-        try:
-            sd = float(noise)
-        except (TypeError, ValueError):
-            raise InputError(f"study evaluator: noise must be true, false or a number, got {noise!r}") from None
-        if not (math.isfinite(sd) and sd >= 0):
-            raise InputError(f"study evaluator: noise must be a non-negative number, got {noise!r}")
-    ev = SurfaceEvaluator(fit.to_dict(), noise_sd=sd, source="study")
-    ev.spec = "study" if noise is True else f"study,noise={sd!r}"
-    ev.description = ("the study's full quadratic (Table 10's model) fitted to Table 9"
-                      + (f" with run {rec['run']} reconciled to {rec['angle_deg_reproducing_table10']:g} deg "
-                         f"(printed {rec['angle_deg_printed']:g})" if rec else "")
-                      + (f", plus Gaussian noise of SD {sd:.4g} deg (" + (
-                          "the SD of Table 9's centre replicates" if noise is True else "given") + ")" if sd else
-                         ", without noise"))
-    ev.fidelity = {"kind": "surface", "preset": None, "offset_vs_reference_deg": None,
-                   "statement": "The evaluator is the study's own fitted response surface, not a DEM simulation: "
-                                "this calibration recovers the study's surface and exercises the workflow; the "
-                                "parameters it finds belong to the model that produced that surface (the study's "
-                                "EDEM set-up), not to a seedcal drum."}
-    return ev
-
-
-def make_study_evaluator(arg: str, options: dict):
-    """Factory for ``make_evaluator("study[,noise=SD]")`` (registered by the CLI)."""
-    if arg:
-        raise InputError(f"--evaluator study:{arg}: the study evaluator takes no argument (study[,noise=SD])")
-    from analysis.evaluators import _noise_option
-    options = dict(options)
-    sd = _noise_option(options, "study")
-    noise: bool | float = True if sd is None else sd   # True: the SD of Table 9's centre replicates
-    if options:
-        raise InputError(f"--evaluator study: unknown option {next(iter(options))!r} (noise)")
-    return study_evaluator(noise)
 
 
 # ------------------------------------------------------------------------------------------
@@ -309,39 +169,10 @@ def narrow_range(levels: Sequence[float], responses: Sequence[float], target: fl
 
 
 # ------------------------------------------------------------------------------------------
-# what the stages' results share (this module's, analysis.wall_rolling's, analysis.joint_calibration's)
-# ------------------------------------------------------------------------------------------
-def _records(df: pd.DataFrame) -> list:
-    """A table as JSON-able rows: missing cells (NaN, NA) become None."""
-    df = df.astype(object)
-    return df.where(df.notna(), None).to_dict(orient="records")
-
-
-class _ResultFile(SummaryMixin):
-    """A stage's result: its text is ``summary()``; `write` puts ``to_dict()`` as strict JSON,
-    atomically, in the file ``FILE_NAME`` of its ``directory`` (`_read_result` reads it back)."""
-
-    FILE_NAME = ""   # set by each result class
-
-    def write(self, path: str | os.PathLike | None = None) -> Path:
-        """Write the result (strict JSON) atomically; by default ``FILE_NAME`` in its folder."""
-        path = Path(path) if path is not None else Path(self.directory) / self.FILE_NAME
-        return write_text(path, dumps(self.to_dict(), indent=2) + "\n")
-
-
-def _read_result(path: Path, what: str) -> dict:
-    """A result file (`_ResultFile.write`) as a dict; an unreadable one is an InputError naming it."""
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: not a {what} ({exc})") from None
-
-
-# ------------------------------------------------------------------------------------------
 # the result
 # ------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class CalibrationResult(_ResultFile):
+class CalibrationResult(ResultFile):
     """Everything a calibration found, stage by stage (`calibrate`, ``seedcal calibrate``).
 
     Attributes
@@ -446,12 +277,12 @@ class CalibrationResult(_ResultFile):
             "parameters": [p.to_dict() for p in self.parameters],
             "fixed": self.fixed,
             "constants": self.constants,
-            "screening": _records(self.screening),
-            "narrowing": _records(self.narrowing.drop(columns=["levels", "responses"]))
+            "screening": records(self.screening),
+            "narrowing": records(self.narrowing.drop(columns=["levels", "responses"]))
             if len(self.narrowing) else [],
             "ranges": {k: list(v) for k, v in self.ranges.items()},
             "design_name": self.design_name,
-            "design": _records(self.design),
+            "design": records(self.design),
             "fit": self.fit.to_dict(),
             "reduction": {k: v for k, v in self.reduction.to_dict().items() if k != "fit"}
             if self.reduction is not None else None,
@@ -459,7 +290,7 @@ class CalibrationResult(_ResultFile):
             "box_cox": self.box_cox.to_dict() if self.box_cox is not None else None,
             "inversion": self.inversion.to_dict(),
             "chosen": self.chosen,
-            "validation": _records(self.validation),
+            "validation": records(self.validation),
             "validation_summary": self.validation_summary,
             "stages": self.stages,
             "wall_s": self.wall_s,
@@ -469,7 +300,6 @@ class CalibrationResult(_ResultFile):
         })
 
     def summary(self) -> str:
-        from analysis.report import answer_lines  # the answer first (issue 29)
         t, v = self.target, self.validation_summary
         lines = [f"Calibration in {self.directory}", *answer_lines(self), "Details:",
                  f"  evaluator: {self.evaluator['spec']} ({self.evaluator.get('description') or 'no description'})",
@@ -526,81 +356,6 @@ class CalibrationResult(_ResultFile):
 # ------------------------------------------------------------------------------------------
 # the workflow
 # ------------------------------------------------------------------------------------------
-def _evaluator_parameters(evaluator) -> list[str] | None:
-    p = getattr(evaluator, "parameters", None)
-    return None if p is None else [str(x) for x in p]
-
-
-def _evaluator_domain(evaluator) -> dict:
-    """{parameter: (low, high)} where the evaluator is defined (a fitted surface's design box)."""
-    dom = getattr(evaluator, "domain", None)
-    if isinstance(dom, Mapping):
-        return {str(k): (float(a), float(b)) for k, (a, b) in dom.items()}
-    facs = getattr(evaluator, "factors", None)
-    out = {}
-    if facs:
-        for f in facs:
-            if isinstance(f, Factor) and f.is_numeric:
-                out[f.name] = (f.low, f.high)
-    return out
-
-
-def _resolve_names(parameters, evaluator, fixed, constants, require_all: bool = True):
-    """Which name the evaluator takes for each free parameter (anything with ``name`` and
-    ``key``): its symbol if the evaluator takes that, else its key; checks nothing is left out
-    (with `require_all` False, parameters the evaluator lists but is not given keep its own
-    values: the DEM's preset). Also `seedcal run --design adaptive`'s mapping
-    (`analysis.calibrate_adaptive.evaluator_columns`)."""
-    wanted = _evaluator_parameters(evaluator)
-    spec = getattr(evaluator, "spec", type(evaluator).__name__)
-    column = {}
-    if wanted is None:  # takes whatever the plan has: give it the symbols
-        return {p.name: p.name for p in parameters}
-    for p in parameters:
-        if p.name in wanted:
-            column[p.name] = p.name
-        elif p.key in wanted:
-            column[p.name] = p.key
-        else:
-            raise InputError(f"evaluator {spec}: takes parameters {', '.join(wanted)}, not the free parameter "
-                             f"{p.name} ({p.key}); give an evaluator over the free parameters")
-    given = set(column.values()) | set(constants)
-    missing = [w for w in wanted if w not in given]
-    if missing and require_all:
-        raise InputError(f"evaluator {spec}: needs parameter {missing[0]!r}, which is neither a free parameter "
-                         f"({', '.join(p.name for p in parameters)}) nor held constant (--fix {missing[0]}=VALUE)")
-    extra = [c for c in constants if c not in wanted]
-    if extra:
-        raise InputError(f"--fix {extra[0]}: not a free parameter ({', '.join(p.name for p in parameters)}) and "
-                         f"evaluator {spec} does not take it ({', '.join(wanted)})")
-    return column
-
-
-def _split_fixed(fixed, parameters):
-    """--fix values: free parameters fixed at the inversion vs constants of every run."""
-    by_name = {p.name: p for p in parameters}
-    by_key = {p.key: p for p in parameters}
-    at_inversion, constants = {}, {}
-    for k, v in (fixed or {}).items():
-        try:
-            fv = float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"--fix {k}={v!r}: the value is not a number") from None
-        if not math.isfinite(fv):
-            raise InputError(f"--fix {k}={v!r}: the value must be finite")
-        p = by_name.get(k) or by_key.get(k)
-        if p is not None:
-            if not p.levels[0] <= fv <= p.levels[-1]:
-                raise InputError(f"--fix {k}={fv:g}: outside the screening levels of {p.name} "
-                                 f"({p.levels[0]:g}..{p.levels[-1]:g})")
-            at_inversion[p.name] = fv
-        else:
-            constants[str(k)] = fv
-    if len(at_inversion) >= len(parameters):
-        raise InputError("--fix: every free parameter is fixed; nothing is left to calibrate")
-    return at_inversion, constants
-
-
 def _plan_columns(frame: pd.DataFrame, parameters, column, constants) -> pd.DataFrame:
     """Add the evaluator's names (keys) and the constants to a plan frame with symbol columns."""
     out = frame.copy()
@@ -615,8 +370,6 @@ def _plan_columns(frame: pd.DataFrame, parameters, column, constants) -> pd.Data
 def _run_stage(name, directory, plan, evaluator, seed, workers, progress, plan_factors=None, resume_only=False):
     stage_dir = Path(directory) / STAGE_DIRS[name]
     if resume_only:
-        from doe.campaign import campaign_status
-        from doe.campaign_store import CampaignStore
         if not CampaignStore.exists(stage_dir) or not campaign_status(stage_dir).complete:
             raise InputError(f"{directory}: stage {name} is not finished; run seedcal calibrate --dir {directory} "
                              f"to finish it")
@@ -656,7 +409,6 @@ def _check_config(directory: Path, config: dict) -> None:
 
 def default_evaluator():
     """`DEFAULT_EVALUATOR` built (`analysis.evaluators.make_evaluator`)."""
-    from analysis.evaluators import make_evaluator
     return make_evaluator(DEFAULT_EVALUATOR)
 
 
@@ -862,10 +614,10 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
     if fixed is None:  # the study's Equation 3 (G = 0.01), where G is one of the free parameters
         fixed = {k: v for k, v in study_fixed().items() if k in names}
     fixed = dict(fixed)
-    at_inversion, constants = _split_fixed(fixed, parameters)
+    at_inversion, constants = split_fixed(fixed, parameters)
     if constants and hasattr(evaluator, "with_parameters"):  # the DEM takes any configuration key
         evaluator = evaluator.with_parameters(list(constants))
-    column = _resolve_names(parameters, evaluator, at_inversion, constants)
+    column = resolve_names(parameters, evaluator, at_inversion, constants)
     slip = evaluator.slip_criterion(target) if hasattr(evaluator, "slip_criterion") else None
     if slip is not None:
         notes.append(slip.note)
@@ -876,7 +628,7 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
         raise InputError(f"--response {response!r}: the evaluator returns {', '.join(responses)}")
 
     # the evaluator's own domain (a fitted surface is not extrapolated)
-    domain = _evaluator_domain(evaluator)
+    domain = evaluator_domain(evaluator)
     swept = []
     for p in parameters:
         lo, hi = domain.get(column[p.name], (-math.inf, math.inf))
@@ -904,7 +656,6 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
               "swept_levels": {p.name: list(k) for p, k in swept}, "constants": constants, "design": design,
               "window": int(window), "seed": int(seed), "response": response}
     if design == "adaptive":   # its settings too (absent for the other designs: older folders resume)
-        from analysis.calibrate_adaptive import adaptive_options
         config["adaptive"] = adaptive_options(adaptive)
     _check_config(directory, config)
 
@@ -920,7 +671,6 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
 
 def _screen(c: "_Calibration") -> pd.DataFrame:
     """Stage 1: the single-factor sweeps; stops (InputError) where most beds slipped, unless allowed."""
-    from doe.single_factor import single_factor
     names = c.names
     sf_factors = [Factor(p.name, keep[0], keep[-1], units=p.units, levels=keep) for p, keep in c.swept]
     sf_plan = single_factor(sf_factors, baseline={p.name: p.baseline for p in c.parameters},
@@ -968,17 +718,8 @@ def _design_and_fit(c: "_Calibration", ranges: dict) -> dict:
     """Stages 3-5: the design over the narrowed ranges, its fit and analyses, the inversion; a
     dict of design_frame, fit, inversion and the quadratic's fit_summary, reduction, diagnostics,
     box_cox, canonical (None for an adaptive design: its GP has its own)."""
-    from analysis.canonical import canonical_analysis
-    from analysis.diagnostics import box_cox, diagnostics
-    from analysis.fit_summary import fit_summary
-    from analysis.inversion import invert
-    from analysis.reduction import backward_elimination
-    from analysis.rsm import fit_response_surface
-    from doe.box_behnken import box_behnken
-    from doe.central_composite import central_composite
     dfactors = [Factor(p.name, ranges[p.name][0], ranges[p.name][1], units=p.units) for p in c.parameters]
     if c.design == "adaptive":   # steps 3-5: adaptive campaign, Gaussian process, its inversion
-        from analysis.calibrate_adaptive import adaptive_stages
         design_frame, fit, inv, c.stages["design"] = adaptive_stages(
             c.directory, dfactors, c.evaluator, c.target, at_inversion=c.at_inversion, column=c.column,
             constants=c.constants, response=c.response, seed=run_seed(c.seed, _STAGE_SEED_KEY["design"]),
@@ -1071,7 +812,6 @@ def _finish(c: "_Calibration", screening, narrowing, ranges, a: dict, chosen, va
     if c.resume_only:
         return result
     if c.report:
-        from analysis.report import write_calibration_report
         path = c.directory / REPORT_NAME
         object.__setattr__(result, "report", str(path))
         write_calibration_report(result, path)
@@ -1125,12 +865,24 @@ def _validation_summary(y: np.ndarray, target: float, fit, chosen: dict, alpha: 
     return out
 
 
-def load_calibration(directory: str | os.PathLike) -> dict:
-    """The ``calibration.json`` of a finished calibration folder, as a dict."""
-    path = Path(directory) / RESULT_NAME
-    if not Path(directory).is_dir():
-        raise InputError(f"{directory}: no such folder")
-    if not path.is_file():
-        raise InputError(f"{directory}: no {RESULT_NAME} (not a finished calibration; run seedcal calibrate --dir "
-                         f"{directory} to finish it)")
-    return _read_result(path, "calibration result")
+def reload(directory: str | os.PathLike) -> CalibrationResult:
+    """The result of a finished calibration folder, rebuilt from its saved files and campaigns
+    with the settings it ran with; evaluates nothing (every run is read from the stage stores).
+    ``seedcal report DIR`` renders it (`analysis.report_folder`)."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise InputError(f"{d}: no such folder")
+    if not (d / RESULT_NAME).is_file():
+        raise InputError(f"{d}: the calibration is not finished (no {RESULT_NAME}); run seedcal calibrate --dir {d}")
+    saved = json.loads((d / RESULT_NAME).read_text(encoding="utf-8"))
+    cfg = json.loads((d / CONFIG_NAME).read_text(encoding="utf-8"))
+    ev = make_evaluator(saved["evaluator"]["spec"])
+    return calibrate(d, ev, parameters=[FreeParameter.from_dict(p) for p in saved["parameters"]],
+                     target=saved["target"]["value"] if saved["target"].get("source") == "given" else None,
+                     target_sd=saved["target"].get("target_sd"),
+                     fixed={**saved.get("fixed", {}), **saved.get("constants", {})},
+                     response=saved["target"]["response"], design=cfg["design"], window=cfg["window"],
+                     validation_repeats=max(len(saved["validation"]), 3), seed=cfg["seed"],
+                     if_unreachable="closest" if "closest" in str(saved["validation_summary"].get("status"))
+                     else "error",
+                     adaptive=cfg.get("adaptive"), report=False, resume_only=True)

@@ -19,6 +19,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
+from analysis.calibration_files import STAGE_DIRS, CalibrationIncomplete
+from analysis.gp import fit_gaussian_process, gp_surrogate
+from analysis.inversion import invert
+from analysis.parameters import resolve_names
+from analysis.study import study_parameters
+from doe.adaptive_campaign import run_adaptive_campaign, stored_settings
+from doe.campaign import campaign_status
+from doe.campaign_store import CampaignStore
+from doe.factors import Factor
 from seedcal.errors import InputError
 
 __all__ = ["ADAPTIVE_DEFAULTS", "adaptive_options", "adaptive_stages", "RenamedEvaluator", "evaluator_columns",
@@ -60,7 +69,7 @@ class RenamedEvaluator:
 
 
 class _Named:
-    """A factor as `analysis.calibrate._resolve_names` sees a free parameter: a name and a key."""
+    """A factor as `analysis.parameters.resolve_names` sees a free parameter: a name and a key."""
 
     def __init__(self, name: str, key: str):
         self.name, self.key = name, key
@@ -68,11 +77,11 @@ class _Named:
 
 def evaluator_columns(names, evaluator):
     """The evaluator's parameter for each factor name, as `analysis.calibrate.calibrate` maps its
-    free parameters (the same function, `analysis.calibrate._resolve_names`).
+    free parameters (the same function, `analysis.parameters.resolve_names`).
 
     A name the evaluator takes is passed as it is (a configuration key such as
     ``pairs.seed-304.rolling_friction``, a fitted surface's factor ``E``); one of the study's
-    symbols E, F, G (`analysis.calibrate.study_parameters`, data/single_factor_levels.toml)
+    symbols E, F, G (`analysis.study.study_parameters`, data/single_factor_levels.toml)
     stands for its key. An evaluator that takes any configuration key (``with_parameters``: the
     DEM, the synthetic law) is extended by the keys it does not list yet and need not be given
     every key it lists (those keep its own values: the DEM's preset); any other evaluator must
@@ -81,7 +90,6 @@ def evaluator_columns(names, evaluator):
     Returns ``(evaluator, {factor name: evaluator parameter})``; raises `InputError` naming the
     factor the evaluator does not take, or the parameter no factor gives.
     """
-    from analysis.calibrate import _resolve_names, study_parameters
     names = [str(n) for n in names]
     spec = str(getattr(evaluator, "spec", None) or type(evaluator).__name__)
     symbols = {p.name: p.key for p in study_parameters()}
@@ -103,7 +111,7 @@ def evaluator_columns(names, evaluator):
         if missing:
             raise InputError(f"evaluator {spec}: needs parameter {missing[0]!r}, which no --factor gives (add "
                              f"--factor {missing[0]}=LOW:HIGH, with --fix {missing[0]}=VALUE to hold it)")
-    column = _resolve_names(named, evaluator, {}, {}, require_all=not open_ended)
+    column = resolve_names(named, evaluator, {}, {}, require_all=not open_ended)
     return evaluator, column
 
 
@@ -125,12 +133,6 @@ def adaptive_stages(directory, dfactors, evaluator, target, *, at_inversion, col
     Returns ``(design_frame, fit, inversion, stage_record)``; raises `CalibrationIncomplete`
     when runs failed.
     """
-    from analysis.calibrate import STAGE_DIRS, CalibrationIncomplete
-    from analysis.gp import fit_gaussian_process, gp_surrogate
-    from analysis.inversion import invert
-    from doe.adaptive_campaign import run_adaptive_campaign
-    from doe.campaign import campaign_status
-    from doe.campaign_store import CampaignStore
 
     opts = adaptive_options(options)
     stage_dir = Path(directory) / STAGE_DIRS["design"]
@@ -188,9 +190,6 @@ def run_adaptive_design(directory, evaluator, *, factors=None, target: float | N
     (`evaluator_for_factors`). `initial` is a plan frame; with neither it nor `n_initial`, the
     initial Latin hypercube of the stored campaign, or of 2 d + 3 runs. Returns the
     `AdaptiveDesign`."""
-    from analysis.gp import gp_surrogate
-    from doe.adaptive_campaign import run_adaptive_campaign, stored_settings
-    from doe.factors import Factor
 
     old = stored_settings(directory) or {}
     if factors is None:

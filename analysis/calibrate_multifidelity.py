@@ -29,15 +29,27 @@ from typing import Callable, Mapping
 
 import numpy as np
 import pandas as pd
+from scipy.stats import qmc
 
+from analysis.calibrate_adaptive import RenamedEvaluator, evaluator_columns
+from analysis.calibration_files import CalibrationIncomplete
+from analysis.evaluators import make_evaluator
+from analysis.inversion import invert
+from analysis.multifidelity import compare_surrogates, fit_multifidelity, multifidelity_surrogate
+from analysis.parameters import FreeParameter
+from analysis.study import study_fixed, study_parameters, study_target
+from analysis.synthetic_evaluator import BiasedLowFidelity
+from doe.campaign import campaign_folder, run_seed
 from doe.factors import Factor
+from doe.multifidelity_campaign import choose_next_run, run_multifidelity_campaign
+from doe.plan import coded_column
 from seedcal.atomic import write_text
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
 
-__all__ = ["calibrate_multifidelity", "MultiFidelityCalibration", "add_arguments", "check_options", "run_cli",
+__all__ = ["calibrate_multifidelity", "MultiFidelityCalibration",
            "default_low", "next_run", "fidelity_section_html", "write_report"]
 
 RESULT_NAME = "calibration.json"
@@ -105,7 +117,6 @@ def default_low(high, cost_s: float | None = None):
     """The low fidelity that goes with `high` (module docstring)."""
     kind = getattr(high, "kind", None)
     if kind == "dem":
-        from analysis.evaluators import make_evaluator
         spec = str(high.spec)
         low_spec = ",".join(p for p in spec.split(",") if not p.startswith("preset=")) + ",preset=smoke"
         if "preset=smoke" in spec.split(","):
@@ -114,7 +125,6 @@ def default_low(high, cost_s: float | None = None):
         return make_evaluator(low_spec)
     if kind == "synthetic" and hasattr(high, "with_fidelity"):
         return high.with_fidelity("low", cost_s=cost_s)
-    from analysis.synthetic_evaluator import BiasedLowFidelity
     return BiasedLowFidelity(high, cost_s=cost_s)
 
 
@@ -137,7 +147,7 @@ def calibrate_multifidelity(directory: str | os.PathLike, high: Callable, low: C
         Declared CPU seconds the design may spend [s].
     costs : {"low": s, "high": s}, optional
         CPU seconds per run; default the evaluators' ``cpu_cost_s``.
-    parameters : sequence of analysis.calibrate.FreeParameter, optional
+    parameters : sequence of analysis.parameters.FreeParameter, optional
         Default the study's E, F, G.
     target, target_sd, fixed, response, alpha, seed, workers :
         As in `analysis.calibrate.calibrate` (target default the study's 38.6 deg; fixed default
@@ -150,12 +160,6 @@ def calibrate_multifidelity(directory: str | os.PathLike, high: Callable, low: C
         Write ``report.html`` (`write_report`: the summary and the fidelities side by side).
     """
     t0 = time.perf_counter()
-    from analysis.calibrate import CalibrationIncomplete, FreeParameter, study_fixed, study_parameters, study_target
-    from analysis.calibrate_adaptive import RenamedEvaluator, evaluator_columns
-    from analysis.inversion import invert
-    from analysis.multifidelity import compare_surrogates, fit_multifidelity, multifidelity_surrogate
-    from doe.campaign import campaign_folder, run_seed
-    from doe.multifidelity_campaign import run_multifidelity_campaign
 
     parameters = tuple(parameters) if parameters is not None else study_parameters()
     if not parameters or not all(isinstance(p, FreeParameter) for p in parameters):
@@ -219,85 +223,23 @@ def calibrate_multifidelity(directory: str | os.PathLike, high: Callable, low: C
 
 
 # ----------------------------------------------------------------------------------------------
-# CLI: seedcal calibrate --design multifidelity
-# ----------------------------------------------------------------------------------------------
-def add_arguments(p) -> None:
-    g = p.add_argument_group("--design multifidelity (co-kriging of a cheap and an expensive fidelity)")
-    g.add_argument("--budget-cpu-h", type=float, default=None, metavar="H",
-                   help="CPU hours the multi-fidelity design may spend (declared costs per run)")
-    g.add_argument("--low-fidelity", metavar="SPEC", default=None,
-                   help="evaluator of the cheap fidelity (default: dem -> preset smoke; synthetic -> fidelity=low; "
-                        "other -> an invented biased sibling)")
-    g.add_argument("--fidelity-cost", action="append", default=None, metavar="LEVEL=S",
-                   help="CPU seconds per run of low or high (repeat; default the evaluators' cost_s)")
-    g.add_argument("--max-high", type=int, default=None, metavar="N", help="at most N high-fidelity runs (default 5)")
-
-
-def check_options(args) -> bool:
-    """True for ``--design multifidelity``; its options with another design are an InputError."""
-    if args.design == "multifidelity":
-        if args.budget is not None or args.batch is not None:
-            raise InputError(f"--{'budget' if args.budget is not None else 'batch'}: applies to --design adaptive "
-                             f"only (--design multifidelity takes --budget-cpu-h)")
-        return True
-    given = [o for o, v in (("--budget-cpu-h", args.budget_cpu_h), ("--low-fidelity", args.low_fidelity),
-                            ("--fidelity-cost", args.fidelity_cost), ("--max-high", args.max_high)) if v is not None]
-    if given:
-        raise InputError(f"{given[0]}: applies to --design multifidelity only")
-    return False
-
-
-def run_cli(args, evaluator, fixed) -> int:
-    """``seedcal calibrate --design multifidelity``: exit 0 done, 1 runs failed (InputError: 2, by the CLI)."""
-    import sys
-
-    from analysis.calibrate import CalibrationIncomplete
-    from analysis.cli._common import number_assignments
-    from analysis.evaluators import make_evaluator
-
-    if args.budget_cpu_h is None:
-        raise InputError("--design multifidelity: give --budget-cpu-h H (CPU hours the design may spend)")
-    if not (math.isfinite(args.budget_cpu_h) and args.budget_cpu_h > 0):
-        raise InputError(f"--budget-cpu-h: must be a positive number of hours, got {args.budget_cpu_h!r}")
-    costs = number_assignments(args.fidelity_cost, "--fidelity-cost") if args.fidelity_cost else {}
-    bad = [k for k in costs if k not in ("low", "high")]
-    if bad:
-        raise InputError(f"--fidelity-cost {bad[0]}=...: the levels are low and high")
-    low = make_evaluator(args.low_fidelity) if args.low_fidelity else None
-    try:
-        res = calibrate_multifidelity(args.dir, evaluator, low, budget_cpu_s=3600.0 * args.budget_cpu_h, costs=costs,
-                                      target=args.target, target_sd=args.target_sd, fixed=fixed,
-                                      tolerance=args.tolerance or 0.0,
-                                      max_high=5 if args.max_high is None else args.max_high,
-                                      workers=args.workers, seed=args.seed)
-    except CalibrationIncomplete as exc:
-        print(f"seedcal calibrate: {exc}", file=sys.stderr)
-        return 1
-    sys.stdout.write((dumps(res.to_dict()) if args.json else res.summary()) + "\n")
-    return 0
-
-
-# ----------------------------------------------------------------------------------------------
 # report: the fidelities side by side (for analysis.report to include)
 # ----------------------------------------------------------------------------------------------
 def next_run(result: MultiFidelityCalibration) -> dict | None:
     """Where the design's criterion would put the next run after the last fit: ``{fidelity,
     <free factors> [natural units], information_nats, information_per_cpu_s}``, or None when no
     affordable run remains (budget spent)."""
-    from doe.multifidelity_campaign import _choose
     d = result.design
     st = d.settings
     free = [f for f in result.factors if f.name not in result.fixed]
-    from doe.plan import coded_column
-    from scipy.stats import qmc
     cand = 2.0 * qmc.Sobol(len(free), scramble=True, seed=st["seed"]).random_base2(
         int(math.ceil(math.log2(st["n_candidates"])))) - 1.0
     m, s = d.model.mean_and_sd(cand)
     low_pts = d.runs.loc[d.runs["fidelity"] == "low", [coded_column(f.name) for f in free]].to_numpy(float)
-    choice, _ = _choose(d.model, cand, low_pts, m, s, st["target"], st["costs_s"],
+    choice, _ = choose_next_run(d.model, cand, low_pts, m, s, st["target"], st["costs_s"],
                         st["budget_s"] - d.spent_s, d.n_high < (st["max_high"] or 10 ** 9), 0.0)
     if choice is None:   # nothing affordable: where it would go with the budget renewed
-        choice, _ = _choose(d.model, cand, low_pts, m, s, st["target"], st["costs_s"], math.inf, True, 0.0)
+        choice, _ = choose_next_run(d.model, cand, low_pts, m, s, st["target"], st["costs_s"], math.inf, True, 0.0)
     if choice is None:
         return None
     zc, level, info, per_s, _ = choice

@@ -36,6 +36,8 @@ from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
+from analysis.gp import fit_gaussian_process
+from analysis.reduction import backward_elimination
 
 __all__ = ["cross_validate", "CrossValidationResult", "choose_surrogate", "SurrogateChoice", "MODELS"]
 
@@ -131,12 +133,10 @@ def _folds(keys: list, method: str, k: int, seed: int) -> np.ndarray:
 
 def _fit_predict(model: str, train: pd.DataFrame, test: pd.DataFrame, response: str, factors, options) -> np.ndarray:
     if model == "gp":
-        from analysis.gp import fit_gaussian_process
         gp = fit_gaussian_process(train, response, factors, **options["gp"])
         return gp.predict(test)["predicted"].to_numpy(dtype=float)
     fit = fit_response_surface(train, response, factors=factors, model="quadratic")
     if model == "reduced":
-        from analysis.reduction import backward_elimination
         fit = backward_elimination(fit, alpha_out=options["alpha_out"]).fit
     return fit.predict(test)["predicted"].to_numpy(dtype=float)
 
@@ -300,8 +300,6 @@ def choose_surrogate(data: pd.DataFrame, response: str, factors: Sequence[Factor
     seed), and fit the one with the smallest RMSE on all runs (``seedcal fit --surrogate auto``).
 
     Raises `InputError` when no model could be cross-validated."""
-    from analysis.gp import fit_gaussian_process
-    from analysis.reduction import backward_elimination
     gp_options = dict(gp_options or {})
     cv = cross_validate(data, response, factors, method="loo", seed=seed, alpha_out=alpha_out,
                         gp_options=gp_options, where=where)

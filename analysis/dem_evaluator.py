@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from analysis.study import study_parameters
 from dem_core.simulate import CHECKPOINT_NAME
 from seedcal.errors import InputError
 
@@ -45,7 +46,7 @@ class DrumEvaluator:
         TOML overrides (docs/simulate-config.md).
     parameters : sequence of str, optional
         Configuration keys a plan provides per run; default the study's free parameters
-        (`analysis.calibrate.study_parameters`: seed-304 rolling friction, seed-seed static and
+        (`analysis.study.study_parameters`: seed-304 rolling friction, seed-seed static and
         rolling friction).
     """
 
@@ -68,7 +69,6 @@ class DrumEvaluator:
         # InputError for an unknown preset, a bad file or a bad setting
         base = load_config(self.preset, self.config_file, sets=list(self.settings.items()))
         if parameters is None:
-            from analysis.calibrate import study_parameters
             parameters = [p.key for p in study_parameters()]
         self.parameters = tuple(str(p) for p in parameters)
         for key in self.parameters:  # an unknown key is named here (0.01: valid for friction and restitution)

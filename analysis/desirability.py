@@ -34,7 +34,10 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
+from analysis.surface import CompiledSurface
 from seedcal.errors import InputError
+from seedcal.provenance import stamp
+from analysis.rsm import _back_transform
 
 if TYPE_CHECKING:          # (annotations only: pandas is imported where a frame is built)
     import pandas as pd
@@ -354,7 +357,6 @@ def optimize(fits, goals: Sequence[Goal], fixed=None, bounds=None, n_starts: int
     """
     import pandas as pd
 
-    from seedcal.provenance import stamp
 
     fits = list(fits) if isinstance(fits, (list, tuple)) else [fits]
     goals = list(goals)
@@ -440,16 +442,14 @@ def _predicted(table):
 def _fast_surfaces(fits, free, fixed):
     """Each fit as a vectorised function of the free factors [natural units] in the response's
     units (back-transformed when the fit is), or None when a fit is not a polynomial surface."""
-    from analysis.inversion import _Evaluator
     out = []
     for f in fits:
         if not hasattr(f, "params_coded") or not hasattr(f, "terms"):
             return None
-        ev = _Evaluator(f, free, fixed)
+        ev = CompiledSurface(f, free, fixed)
         tr = getattr(f, "transform", None)
         if tr is None:
             out.append(ev.value)
         else:
-            from analysis.rsm import _back_transform
             out.append(lambda X, ev=ev, tr=tr: _back_transform(ev.value(X), tr))
     return out

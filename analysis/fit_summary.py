@@ -22,7 +22,7 @@ import pandas as pd
 from scipy import stats
 
 from analysis.anova import aliased_columns, pure_error
-from analysis.rsm import ResponseSurfaceFit, _block_columns, _point_keys, response_values
+from analysis.rsm import ResponseSurfaceFit, _block_columns, _factor_names, _point_keys, response_values
 from doe.coding import resolve_coding
 from doe.terms import model_matrix, model_terms
 from seedcal.errors import InputError
@@ -142,7 +142,6 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
         raise InputError(f"alpha must be between 0 and 1, got {alpha!r}")
     frame = data.reset_index(drop=True)
     y = response_values(frame, response, where)
-    from analysis.rsm import _factor_names
     names, options, notes = _factor_names(frame, response, factors, sidecar, block)
     coding = resolve_coding(frame, names, options=options, sidecar=sidecar, where=where)
     facs = coding.factors

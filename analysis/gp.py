@@ -40,6 +40,7 @@ from doe.coding import coded_points, resolve_coding
 from doe.factors import Factor, as_jsonable_factors
 from seedcal.errors import InputError
 from seedcal.provenance import stamp
+from seedcal.jsonio import to_jsonable
 
 __all__ = ["fit_gaussian_process", "GaussianProcessFit", "KERNELS", "gp_surrogate", "contour_band", "ContourBand"]
 
@@ -554,7 +555,6 @@ class ContourBand:
         return out
 
     def to_dict(self) -> dict:
-        from seedcal.jsonio import to_jsonable
         return to_jsonable({"target": self.target, "free": list(self.free), "fixed": dict(self.fixed),
                             "interval": self.interval, "alpha": self.alpha, "reachable": bool(len(self.contour)),
                             "contour": [c.tolist() for c in self.contour], "edges": [e.tolist() for e in self.edges],

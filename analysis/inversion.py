@@ -24,17 +24,16 @@ A "fit" is any object with ``factors`` (doe.Factor), ``terms`` (doe.terms tuples
 (natural-unit DataFrame -> predicted, se_fit, ci_low, ci_high, pi_low, pi_high), as
 `analysis.rsm.fit_response_surface` returns; `PolynomialSurface` wraps a published equation
 (coefficients only, so no intervals). The search itself runs on a compiled polynomial
-(`_Evaluator`), so it does not build DataFrames per step. A non-polynomial surface (e.g.
+(`analysis.surface.CompiledSurface`), so it does not build DataFrames per step. A non-polynomial surface (e.g.
 `analysis.gp.GaussianProcessFit`) instead of ``terms``/``params_coded`` provides
 ``surface_evaluator(free, fixed)``: an object with ``value(X)`` and ``grad(X)`` over the free
-factors' natural values, used in place of `_Evaluator`.
+factors' natural values, used in place of `CompiledSurface`.
 """
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
@@ -42,8 +41,7 @@ from scipy.optimize import brentq, minimize
 from scipy.stats import norm, qmc
 
 from analysis.desirability import Goal, individual_desirability, maximize_desirability
-from doe.factors import Factor
-from doe.terms import model_matrix, parse_term, term_name
+from analysis.surface import CompiledSurface, PolynomialSurface
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
@@ -54,142 +52,6 @@ __all__ = ["invert", "InversionResult", "PolynomialSurface"]
 _NEWTON_TOL = 1e-10  # |y - T| accepted as on the level set [response units], relative to span
 _GRID = {1: 2001, 2: 201, 3: 41}  # grid points per free factor by number of free factors
 _SAMPLES = 2 ** 14  # Sobol points for four or more free factors
-
-
-# --------------------------------------------------------------------------------------------
-# surfaces
-# --------------------------------------------------------------------------------------------
-class PolynomialSurface:
-    """A response surface given by its coefficients in coded units (e.g. a published equation).
-
-    Parameters
-    ----------
-    factors : sequence of Factor
-    coefficients : mapping
-        ``{term name: coefficient}`` in coded units, names as in DESIGN.md (``Intercept``,
-        ``E``, ``E*G``, ``F^2``) [response units].
-    response : str
-        Name of the response.
-
-    It has no residual variance, so `predict` gives the predicted value and null intervals.
-    """
-
-    def __init__(self, factors: Sequence[Factor], coefficients: Mapping[str, float], response: str = "y", *,
-                 complete: bool = False, where: str = "surface"):
-        # complete: every model column of the terms must have a coefficient (a fit's output);
-        # otherwise a column left out is 0 (a published equation printed without its zero terms)
-        self.factors = tuple(factors)
-        if not coefficients:
-            raise InputError(f"{where}: no coefficients")
-        values = {}
-        for k, v in coefficients.items():
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                fv = math.nan
-            if not math.isfinite(fv):
-                raise InputError(f"{where}: coefficient {str(k)!r} is {v!r}, not a finite number")
-            values[str(k)] = fv
-        # keys are model-matrix columns: a term name, or `V[1]` for a categorical effect column
-        terms = []
-        for k in values:
-            try:
-                terms.append(parse_term(re.sub(r"\[\d+\]", "", k), self.factors))
-            except InputError as exc:
-                raise InputError(f"{where}: coefficient {k!r}: {exc}") from None
-        self.terms = list(dict.fromkeys(terms))
-        _, columns, _ = model_matrix(pd.DataFrame({f.name: [0.0] if f.is_numeric else [f.levels[0]]
-                                                   for f in self.factors}), self.factors, self.terms)
-        unknown = [c for c in values if c not in columns]
-        missing = [c for c in columns if c not in values] if complete else []
-        if unknown or missing:
-            what = f"no coefficient for column {missing[0]!r}" if missing else f"unknown column {unknown[0]!r}"
-            raise InputError(f"{where}: {what} (terms {', '.join(term_name(t) for t in self.terms)})")
-        self.params_coded = pd.Series(values).reindex(columns).fillna(0.0)
-        self.response = response
-        self.notes = ("a surface given by its coefficients has no residual variance: no confidence or "
-                      "prediction intervals",)
-
-    def predict_coded(self, coded: pd.DataFrame) -> np.ndarray:
-        X, columns, _ = model_matrix(coded, self.factors, self.terms)
-        return X @ self.params_coded.reindex(columns).to_numpy()
-
-    def predict(self, points: pd.DataFrame, alpha: float = 0.05) -> pd.DataFrame:
-        coded = pd.DataFrame({f.name: (f.to_coded(points[f.name]) if f.is_numeric else points[f.name].astype(str))
-                              for f in self.factors}, index=points.index)
-        yhat = self.predict_coded(coded)
-        nan = np.full(len(points), np.nan)
-        return pd.DataFrame({"predicted": yhat, "se_fit": nan, "ci_low": nan, "ci_high": nan,
-                             "pi_low": nan, "pi_high": nan}, index=points.index)
-
-
-class _Evaluator:
-    """One surface over the free factors, in natural units, as a sum of monomials.
-
-    With the fixed factors (categorical ones included) folded into the constants, the surface
-    is y(x) = sum_c a_c prod_i z_i^p_ci, z the coded free factors; value and gradient are
-    vectorised over points.
-    """
-
-    def __init__(self, fit, free: Sequence[str], fixed: Mapping[str, Any]):
-        factors = tuple(fit.factors)
-        fmap = {f.name: f for f in factors}
-        terms = [t if isinstance(t, tuple) else parse_term(str(t), factors) for t in fit.terms]
-        row = {}
-        for f in factors:
-            if f.name in free:
-                row[f.name] = [1.0]
-            elif f.is_numeric:
-                row[f.name] = [float(f.to_coded(fixed[f.name]))]
-            else:
-                row[f.name] = [str(fixed[f.name])]
-        X1, columns, col_term = model_matrix(pd.DataFrame(row), factors, terms)
-        params = fit.params_coded
-        params = params if isinstance(params, pd.Series) else pd.Series(dict(params))
-        missing = [c for c in columns if c not in params.index]
-        if missing:
-            raise InputError(f"surface: no coefficient for model column {missing[0]!r}")
-        a = X1[0] * params.reindex(columns).to_numpy(dtype=float)
-        powers = np.zeros((len(columns), len(free)))
-        for c, ti in enumerate(col_term):
-            for name, p in terms[ti]:
-                if name in free:
-                    powers[c, list(free).index(name)] = p
-        # merge columns with the same monomial
-        keys, inv = np.unique(powers, axis=0, return_inverse=True)
-        self.coef = np.bincount(inv.ravel(), weights=a, minlength=len(keys))
-        self.powers = keys
-        self.centre = np.array([fmap[n].centre for n in free])
-        self.half = np.array([fmap[n].half_range for n in free])
-
-    def coded(self, X):
-        return (np.atleast_2d(np.asarray(X, dtype=float)) - self.centre) / self.half
-
-    def _powers_of(self, Z):
-        top = int(self.powers.max()) if self.powers.size else 0
-        return [np.stack([Z[:, i] ** k for k in range(top + 1)], axis=1) for i in range(Z.shape[1])]
-
-    def value(self, X) -> np.ndarray:
-        Z = self.coded(X)
-        zp = self._powers_of(Z)
-        p = self.powers.astype(int)
-        mono = np.ones((Z.shape[0], len(self.coef)))
-        for i in range(Z.shape[1]):
-            mono *= zp[i][:, p[:, i]]
-        return mono @ self.coef
-
-    def grad(self, X) -> np.ndarray:
-        Z = self.coded(X)
-        n, d = Z.shape
-        zp = self._powers_of(Z)
-        p = self.powers.astype(int)
-        out = np.empty((n, d))
-        for j in range(d):
-            mono = np.ones((n, len(self.coef)))
-            for i in range(d):
-                mono *= zp[i][:, np.maximum(p[:, i] - 1, 0) if i == j else p[:, i]]
-            out[:, j] = (mono @ (self.coef * p[:, j])) / self.half[j]
-        return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -671,7 +533,7 @@ def invert(fit, target, fixed: Mapping[str, Any] | None = None, bounds: Mapping[
     d, m = len(free), len(fits)
     lo = np.array([box[n][0] for n in free])
     hi = np.array([box[n][1] for n in free])
-    evals = [f.surface_evaluator(free, fixed) if hasattr(f, "surface_evaluator") else _Evaluator(f, free, fixed)
+    evals = [f.surface_evaluator(free, fixed) if hasattr(f, "surface_evaluator") else CompiledSurface(f, free, fixed)
              for f in fits]
     notes: list[str] = []
 

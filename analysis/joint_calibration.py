@@ -42,14 +42,26 @@ from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import least_squares
+from scipy.stats import norm, qmc
+from scipy.stats import t as student_t
 
-from analysis.calibrate import _read_result, _records, _ResultFile
+from analysis.calibration_files import CalibrationIncomplete
+from analysis.inversion import invert
+from analysis.parameters import FreeParameter, split_fixed
+from analysis.rsm import fit_response_surface
+from analysis.study import study_parameters
+from analysis.surface import CompiledSurface
+from analysis.wall_rolling import check_wall_evaluator, condition_evaluator, rolling_key
+from doe.box_behnken import box_behnken
 from doe.campaign import campaign_folder, campaign_results, run_campaign, run_seed
+from doe.central_composite import central_composite
 from doe.factors import Factor
 from seedcal import data as sdata
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import ResultFile, read_result, records
 
 __all__ = ["load_conditions", "calibrate_joint", "JointCalibrationResult", "joint_parameters", "load_joint", "JOINT_NAME", "JOINT_DIR"]
 
@@ -171,7 +183,6 @@ def _settings_of(row: Mapping) -> dict:
 
 def joint_parameters():
     """The study's E, F, G over Table 8's ranges (its design box), all free."""
-    from analysis.calibrate import FreeParameter, study_parameters
     t8 = sdata.load_table("table8_bbd_factor_levels").set_index("factor")
     out = []
     for p in study_parameters():
@@ -184,7 +195,7 @@ def joint_parameters():
 # result
 # ------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class JointCalibrationResult(_ResultFile):
+class JointCalibrationResult(ResultFile):
     """Result of `calibrate_joint`.
 
     Attributes
@@ -279,11 +290,11 @@ class JointCalibrationResult(_ResultFile):
         return to_jsonable({
             "directory": self.directory, "evaluator": self.evaluator,
             "parameters": [p.to_dict() for p in self.parameters], "free": list(self.free), "fixed": self.fixed,
-            "constants": self.constants, "conditions": _records(self.conditions), "design_name": self.design_name,
-            "design": _records(self.design), "estimate": self.estimate,
+            "constants": self.constants, "conditions": records(self.conditions), "design_name": self.design_name,
+            "design": records(self.design), "estimate": self.estimate,
             "ci": {k: list(v) for k, v in self.ci.items()},
             "covariance": None if self.covariance is None else np.asarray(self.covariance).tolist(),
-            "residuals": _records(self.residuals), "chi2": self.chi2, "dof": self.dof, "weighted": self.weighted,
+            "residuals": records(self.residuals), "chi2": self.chi2, "dof": self.dof, "weighted": self.weighted,
             "singular_values": list(self.singular_values), "rank": self.rank, "identifiable": self.identifiable,
             "identifiability": self.identifiability,
             "intersection": None if self.intersection is None else self.intersection.to_dict(),
@@ -350,19 +361,10 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
     workers, seed, progress :
         As `analysis.calibrate.calibrate` (progress: ``progress(label) -> callable``).
     """
-    from scipy.optimize import least_squares
-    from scipy.stats import norm, qmc
-    from scipy.stats import t as student_t
 
-    from analysis.calibrate import CalibrationIncomplete, FreeParameter, _split_fixed
-    from analysis.inversion import _Evaluator, invert
-    from analysis.rsm import fit_response_surface
-    from analysis.wall_rolling import _check_wall_evaluator, _condition_evaluator, rolling_key
-    from doe.box_behnken import box_behnken
-    from doe.central_composite import central_composite
 
     t0 = time.perf_counter()
-    _check_wall_evaluator(evaluator)
+    check_wall_evaluator(evaluator)
     cond, notes = load_conditions(conditions)
     parameters = tuple(parameters) if parameters is not None else joint_parameters()
     if not parameters or not all(isinstance(p, FreeParameter) for p in parameters):
@@ -373,7 +375,7 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
         raise InputError(f"alpha: must be in (0, 1), got {alpha!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed: must be a non-negative integer, got {seed!r}")
-    at_inversion, constants = _split_fixed(dict(fixed or {}), parameters)
+    at_inversion, constants = split_fixed(dict(fixed or {}), parameters)
     free = tuple(p.name for p in parameters if p.name not in at_inversion)
     if len(free) < 2 and len(parameters) < 2:
         raise InputError("parameters: a joint calibration needs at least two parameters in the design")
@@ -398,7 +400,7 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
     directory = campaign_folder(directory)   # created if missing; its parent must exist
 
     # build every condition's evaluator first: a condition it cannot set fails before any run
-    evs = [_condition_evaluator(evaluator, _settings_of(row), [p.key for p in parameters] + list(constants))
+    evs = [condition_evaluator(evaluator, _settings_of(row), [p.key for p in parameters] + list(constants))
            for row in cond.to_dict(orient="records")]
     fits, stages = [], []
     for i, (row, ev) in enumerate(zip(cond.to_dict(orient="records"), evs), start=1):
@@ -438,7 +440,7 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
     s = cond["angle_sd_deg"].to_numpy(dtype=float) if weighted else np.ones(len(cond))
     if not weighted:
         notes.append("no measured SDs: equal weights; the residual scatter estimates the common SD")
-    evals = [_Evaluator(f, free, at_inversion) for f in fits]
+    evals = [CompiledSurface(f, free, at_inversion) for f in fits]
     box = {p.name: (p.levels[0], p.levels[-1]) for p in parameters if p.name in free}
     lo = np.array([box[n][0] for n in free])
     hi = np.array([box[n][1] for n in free])
@@ -562,4 +564,4 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
 def load_joint(directory: str | os.PathLike) -> dict | None:
     """The ``joint.json`` in `directory` as a dict, or None when there is none."""
     p = Path(directory) / JOINT_NAME
-    return _read_result(p, "joint calibration result") if p.is_file() else None
+    return read_result(p, "joint calibration result") if p.is_file() else None

@@ -67,6 +67,9 @@ from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
+from analysis.cross_validation import cross_validate
+from analysis.gp import fit_gaussian_process as fit_gp
+from analysis.rsm import fit_response_surface
 
 __all__ = ["fit_multifidelity", "MultiFidelityFit", "compare_surrogates", "SurrogateComparison",
            "multifidelity_surrogate", "FIDELITIES", "DELTA_KERNELS"]
@@ -564,9 +567,6 @@ def compare_surrogates(fit: MultiFidelityFit, test: pd.DataFrame | None = None) 
     `test` (optional): natural-unit points with the true high-fidelity response column, e.g.
     the synthetic law on a grid; each model fitted to all its runs is scored there.
     """
-    from analysis.cross_validation import cross_validate
-    from analysis.gp import fit_gaussian_process as fit_gp
-    from analysis.rsm import fit_response_surface
 
     names = [f.name for f in fit.factors]
     high = fit.data[fit.data[fit.fidelity_column] == fit.high_label][names + [fit.response]].reset_index(drop=True)

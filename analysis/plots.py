@@ -19,6 +19,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
+from seedcal.atomic import atomic_path
+
 __all__ = ["figure_png", "figure_base64", "show", "single_factor_plot", "diagnostics_plot", "perturbation_plot",
            "contour_plot", "contour_slices", "zoom_box", "surface3d_plot", "validation_plot", "curves_plot", "angle_series_plot",
            "band_fraction_plot", "gp_diagnostics_plot", "gp_profile_plot", "interaction_plot", "cube_plot",
@@ -72,7 +74,6 @@ def show(fig, dpi: int = 100) -> str | None:
     else:
         import os
         from pathlib import Path
-        from seedcal.atomic import atomic_path
         _FIGURES_WRITTEN[0] += 1
         folder = Path(os.environ.get("SEEDCAL_FIGURE_DIR") or "figures")
         folder.mkdir(parents=True, exist_ok=True)

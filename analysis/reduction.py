@@ -31,6 +31,7 @@ import pandas as pd
 from analysis.rsm import ResponseSurfaceFit
 from doe.terms import hierarchy_parents, is_hierarchical, term_name
 from seedcal.errors import InputError
+from analysis.rsm import fit_response_surface
 
 __all__ = ["ReductionResult", "backward_elimination", "forward_selection", "stepwise_selection",
            "select_by_criterion", "information_criteria"]
@@ -275,7 +276,6 @@ def _select(fit, method, alpha_in, alpha_out, hierarchy):
 
 
 def _mean_fit(fit):
-    from analysis.rsm import fit_response_surface
     return fit_response_surface(fit.data, fit.response, list(fit.factors), model="mean", block=fit.block,
                                 where=fit.where)
 

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seedcal.atomic import atomic_path
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 
@@ -109,7 +110,6 @@ class RenderedDrum(SummaryMixin):
         """Write the picture as PNG, atomically."""
         import imageio.v3 as iio
 
-        from seedcal.atomic import atomic_path
         with atomic_path(path) as tmp:
             iio.imwrite(tmp, self.image, extension=".png")
         return Path(path)

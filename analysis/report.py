@@ -26,6 +26,16 @@ from typing import Iterable
 import numpy as np
 import pandas as pd
 
+from analysis import plots
+from analysis.calibration_files import STAGE_DIRS
+from analysis.cross_validation import cross_validate
+from analysis.diagnostics import box_cox
+from analysis.gp import contour_band
+from analysis.joint_calibration import JOINT_DIR, load_joint
+from analysis.reproduce import study_factors
+from analysis.rsm import fit_response_surface
+from analysis.study import study_table9
+from analysis.wall_rolling import WALLS_DIR, load_walls
 from seedcal import __version__
 from seedcal import data as sdata
 from seedcal.atomic import write_text
@@ -33,7 +43,7 @@ from seedcal.errors import InputError
 from seedcal.jsonio import dumps
 
 __all__ = ["calibration_report_html", "write_calibration_report", "calibration_answer", "report_from_reproduce",
-           "write_reproduce_report", "report_directory", "stage_sections", "CALIBRATION_SECTIONS", "ADAPTIVE_SECTIONS",
+           "write_reproduce_report", "stage_sections", "CALIBRATION_SECTIONS", "ADAPTIVE_SECTIONS",
            "REPRODUCE_SECTIONS", "STAGE_SECTIONS"]
 
 CALIBRATION_SECTIONS = {
@@ -207,8 +217,6 @@ def calibration_report_html(result) -> str:
     """The calibration report (module docstring) as one HTML string: the quadratic's sections
     (`CALIBRATION_SECTIONS`), or for an adaptive design fitted by a Gaussian process
     (``design_name == "adaptive"``) `ADAPTIVE_SECTIONS`."""
-    from analysis import plots
-    from analysis.calibrate import STAGE_DIRS
 
     r = result
     b = _shared_bodies(r, plots)
@@ -456,8 +464,6 @@ def _study_point_line(r) -> str:
 
 def _gp_bodies(r, plots) -> dict:
     """The adaptive design, its Gaussian process and the GP's contour with its band."""
-    from analysis.cross_validation import cross_validate
-    from analysis.gp import contour_band
 
     t, fit = r.target, r.fit
     rec = (r.stages.get("design") or {}).get("adaptive") or {}
@@ -587,8 +593,6 @@ STAGE_SECTIONS = {"walls": "Wall rolling friction (4.3.6)", "joint": "Joint cali
 def stage_sections(directory: Path) -> dict:
     """``{section id: (title, html)}`` for the stage results saved under a calibration folder
     (``4_walls/walls.json``, ``5_joint/joint.json``); empty when none was run."""
-    from analysis.joint_calibration import JOINT_DIR, load_joint
-    from analysis.wall_rolling import WALLS_DIR, load_walls
     out = {}
     walls = load_walls(Path(directory) / WALLS_DIR)
     if walls is not None:
@@ -709,7 +713,6 @@ def _validation_html(r, t, v, rel, claim, plots) -> str:
 def _regime_map_html(r, STAGE_DIRS) -> str:
     """The regime map (`analysis.plots.regime_map_plot`) at the calibration's target with every
     DEM run of its stages at its settled fill and wall friction; empty without DEM runs."""
-    from analysis import plots
     pts = []
     for d in STAGE_DIRS.values():
         for f in sorted((Path(r.directory) / d).glob("runs/run-*/result.json")):
@@ -733,7 +736,6 @@ def _regime_map_html(r, STAGE_DIRS) -> str:
 
 
 def _drum_html(r, STAGE_DIRS) -> str:
-    from analysis import plots
     regime = _regime_map_html(r, STAGE_DIRS)
     # the validation runs' drums: the first run's start, every run's end, their angle series
     pngs, series = _drum_files(Path(r.directory), [STAGE_DIRS["validation"]])
@@ -773,11 +775,6 @@ def write_calibration_report(result, path: str | os.PathLike) -> Path:
 # ------------------------------------------------------------------------------------------
 def report_from_reproduce(result) -> str:
     """The study reproduced (`analysis.reproduce.reproduce()`'s result) as one HTML string."""
-    from analysis import plots
-    from analysis.calibrate import _study_table9
-    from analysis.diagnostics import box_cox
-    from analysis.reproduce import study_factors
-    from analysis.rsm import fit_response_surface
 
     r = result
     b = {"fidelity": "<div class='banner'><p>The study's published tables recomputed from <code>seedcal.data</code>: "
@@ -793,7 +790,7 @@ def report_from_reproduce(result) -> str:
                          f"{_e(rec['matched_as_printed'])} as printed). Both values are kept.</p>")
     b["fit"] = _table(r.fit_statistics, ".4g")
     b["equation2"] = _table(r.equation2, ".4f") + _kv(r.equation2_facts)
-    t9, _ = _study_table9()
+    t9, _ = study_table9()
     fit = fit_response_surface(t9, "angle_deg", study_factors(), model="quadratic", where="table9_bbd_angles")
     try:
         bc = box_cox(fit)
@@ -824,39 +821,3 @@ def report_from_reproduce(result) -> str:
 
 def write_reproduce_report(result, path: str | os.PathLike) -> Path:
     return write_text(path, report_from_reproduce(result))
-
-
-def report_directory(directory: str | os.PathLike, out: str | os.PathLike | None = None) -> Path:
-    """``seedcal report DIR``: the report of a calibration folder (or of a ``reproduce --out``
-    folder), written to `out` (default DIR/report.html) atomically. Evaluates nothing."""
-    import json
-
-    from analysis.calibrate import CONFIG_NAME, RESULT_NAME, calibrate
-    d = Path(directory)
-    if not d.is_dir():
-        raise InputError(f"{d}: no such folder")
-    out = Path(out) if out is not None else d / "report.html"
-    if (d / CONFIG_NAME).is_file():
-        if not (d / RESULT_NAME).is_file():
-            raise InputError(f"{d}: the calibration is not finished (no {RESULT_NAME}); run seedcal calibrate --dir {d}")
-        saved = json.loads((d / RESULT_NAME).read_text(encoding="utf-8"))
-        cfg = json.loads((d / CONFIG_NAME).read_text(encoding="utf-8"))
-        from analysis.calibrate import FreeParameter
-        from analysis.evaluators import make_evaluator
-        ev = make_evaluator(saved["evaluator"]["spec"])
-        res = calibrate(d, ev, parameters=[FreeParameter.from_dict(p) for p in saved["parameters"]],
-                        target=saved["target"]["value"] if saved["target"].get("source") == "given" else None,
-                        target_sd=saved["target"].get("target_sd"),
-                        fixed={**saved.get("fixed", {}), **saved.get("constants", {})},
-                        response=saved["target"]["response"], design=cfg["design"], window=cfg["window"],
-                        validation_repeats=max(len(saved["validation"]), 3), seed=cfg["seed"],
-                        if_unreachable="closest" if "closest" in str(saved["validation_summary"].get("status"))
-                        else "error",
-                        adaptive=cfg.get("adaptive"), report=False, resume_only=True)
-        return write_calibration_report(res, out)
-    if (d / "reproduce.json").is_file():
-        from analysis.reproduce import reproduce
-        saved = json.loads((d / "reproduce.json").read_text(encoding="utf-8"))
-        res = reproduce(target_sd=(saved.get("target") or {}).get("target_sd"))
-        return write_reproduce_report(res, out)
-    raise InputError(f"{d}: neither a calibration folder ({CONFIG_NAME}) nor a reproduce --out folder (reproduce.json)")

@@ -36,6 +36,7 @@ from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
+from analysis.rsm import fit_response_surface
 
 __all__ = ["reproduce", "StudyReproduction", "study_factors", "published_table10", "published_table3"]
 
@@ -271,7 +272,6 @@ def reproduce(target_sd: float | None = None, alpha: float = 0.05) -> StudyRepro
     alpha : float
         1 - confidence level of the intervals.
     """
-    from analysis.rsm import fit_response_surface
 
     notes: list[str] = []
     factors = study_factors()

@@ -39,6 +39,7 @@ from doe.plan import coded_column, factor_candidates, plan_column_role
 from doe.terms import MODELS, model_matrix, model_terms, parse_terms, term_name
 from seedcal.errors import InputError
 from seedcal.provenance import stamp
+from doe.terms import is_hierarchical
 
 __all__ = ["fit_response_surface", "ResponseSurfaceFit", "response_values"]
 
@@ -513,7 +514,6 @@ def _check_alpha(alpha):
 
 
 def _hierarchical(terms) -> bool:
-    from doe.terms import is_hierarchical
     return is_hierarchical(terms)
 
 

@@ -54,6 +54,7 @@ from typing import Mapping
 
 import numpy as np
 
+from analysis.evaluator_spec import noise_option
 from seedcal.errors import InputError
 
 __all__ = ["SyntheticDrumEvaluator", "BiasedLowFidelity", "make_synthetic_evaluator", "SETTINGS", "PARAMETERS",
@@ -116,7 +117,7 @@ def _low_law(high: float, rw: float, ss: float) -> float:
 
 class BiasedLowFidelity:
     """The low-fidelity law of the module docstring applied to another evaluator's response (e.g.
-    the study's surface, `analysis.calibrate.study_evaluator`): a cheap sibling with a known bias
+    the study's surface, `analysis.study.study_evaluator`): a cheap sibling with a known bias
     for any high fidelity that takes the wall rolling friction and the seed-seed static friction.
 
     Parameters
@@ -289,9 +290,8 @@ def make_synthetic_evaluator(arg: str, options: dict) -> SyntheticDrumEvaluator:
     """Factory for ``make_evaluator("synthetic[,noise=SD][,drum.wall=ABS][,drum.rpm=15]")``."""
     if arg:
         raise InputError(f"--evaluator synthetic:{arg}: the synthetic evaluator takes options, not an argument")
-    from analysis.evaluators import _noise_option
     options = dict(options)
-    noise = _noise_option(options, "synthetic")
+    noise = noise_option(options, "synthetic")
     noise = 0.0 if noise is None else noise
     extra = {k: options.pop(k) for k in ("fidelity", "cost_s", "spin_s") if k in options}
     settings = {k: v for k, v in options.items() if "." in k}

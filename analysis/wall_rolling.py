@@ -45,13 +45,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import brentq
+from scipy.stats import t as student_t
 
-from analysis.calibrate import _read_result, _records, _ResultFile
+from analysis.calibration_files import CalibrationIncomplete, load_calibration
 from doe.campaign import campaign_folder, campaign_results, run_campaign, run_seed
 from seedcal import data as sdata
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
+from seedcal.results import ResultFile, read_result, records
 
 __all__ = ["calibrate_wall_rolling", "WallRollingResult", "WallFit", "study_wall_targets", "fixed_parameters",
            "crossing", "load_walls", "WALLS_NAME", "WALLS_DIR", "METHODS"]
@@ -113,7 +116,6 @@ def fixed_parameters(calibration: str | os.PathLike | None = None) -> tuple[dict
     constants), else the study's calibrated set (data/calibrated_parameters.toml).
     """
     if calibration is not None:
-        from analysis.calibrate import load_calibration
         saved = load_calibration(calibration)
         keys = {p["name"]: p.get("key", p["name"]) for p in saved.get("parameters", [])}
         chosen = saved.get("chosen") or {}
@@ -135,7 +137,7 @@ def _study_rolling(wall: str):
     return None if v is None else float(v)
 
 
-def _check_wall_evaluator(evaluator) -> None:
+def check_wall_evaluator(evaluator) -> None:
     spec = getattr(evaluator, "spec", None) or type(evaluator).__name__
     if not callable(evaluator):
         raise InputError(f"evaluator must be callable, got {type(evaluator).__name__}")
@@ -145,7 +147,7 @@ def _check_wall_evaluator(evaluator) -> None:
                          f"synthetic (a documented test law)")
 
 
-def _condition_evaluator(evaluator, settings: Mapping, keys: Sequence[str]):
+def condition_evaluator(evaluator, settings: Mapping, keys: Sequence[str]):
     """The evaluator with drum settings held and taking `keys` per run."""
     settable = getattr(evaluator, "settable", None)
     if settable is not None:
@@ -183,8 +185,6 @@ def crossing(x: Sequence[float], y: Sequence[float], target: float, method: str 
     standard errors), ``residual_sd``, ``df``, ``r2``, ``reachable``, ``closest`` (the swept
     setting with the prediction nearest the target when unreachable), ``notes``.
     """
-    from scipy.optimize import brentq
-    from scipy.stats import t as student_t
 
     if method not in METHODS:
         raise InputError(f"method: {method!r} is not one of {', '.join(METHODS)}")
@@ -360,12 +360,12 @@ class WallFit:
                             "rolling_friction": self.crossing["value"], "crossing": self.crossing,
                             "study_value": self.study_value, "predicted_at_study": self.predicted_at_study,
                             "campaign": self.campaign,
-                            "runs": _records(self.runs),
+                            "runs": records(self.runs),
                             "notes": list(self.notes)})
 
 
 @dataclass(frozen=True, eq=False)
-class WallRollingResult(_ResultFile):
+class WallRollingResult(ResultFile):
     """Result of `calibrate_wall_rolling`: one `WallFit` per wall.
 
     Attributes
@@ -516,7 +516,7 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
         Write ``walls.json``.
     """
     t0 = time.perf_counter()
-    _check_wall_evaluator(evaluator)
+    check_wall_evaluator(evaluator)
     if isinstance(walls, str):
         walls = [walls]
     walls = [str(w).strip() for w in walls]
@@ -563,7 +563,6 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
         held.pop(k)
     notes = [f"levels: {levels_source}"]
     if calibration is not None:  # parameters calibrated on one model, swept on another: say so
-        from analysis.calibrate import load_calibration
         cal_spec = (load_calibration(calibration).get("evaluator") or {}).get("spec")
         spec_here = str(getattr(evaluator, "spec", None) or type(evaluator).__name__)
         if cal_spec and cal_spec != spec_here:
@@ -585,7 +584,7 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
         tgt["target_sd"] = sds.get(w)
         condition = {"drum.wall": w, "drum.rpm": tgt["speed_rpm"], "drum.fill_ratio": tgt["fill_percent"] / 100.0}
         key = rolling_key(w)
-        ev = _condition_evaluator(evaluator, condition, [key] + list(held))
+        ev = condition_evaluator(evaluator, condition, [key] + list(held))
         params = [str(p) for p in ev.parameters]
         missing = [p for p in params if p != key and p not in held]
         if missing:
@@ -600,7 +599,6 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
                            retry_failed=True, progress=progress(w) if callable(progress) else None,
                            plan_source=f"walls:{w}")
         if res.status.failed or not res.status.complete:
-            from analysis.calibrate import CalibrationIncomplete
             bad = [r for r in res.status.runs if r["status"] == "failed"]
             raise CalibrationIncomplete(f"wall {w}: {res.status.failed} of {res.status.n_runs} runs failed"
                                         + (f" (run {bad[0]['run']}: {bad[0]['error']})" if bad else "")
@@ -646,4 +644,4 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
 def load_walls(directory: str | os.PathLike) -> dict | None:
     """The ``walls.json`` in `directory` as a dict, or None when there is none."""
     p = Path(directory) / WALLS_NAME
-    return _read_result(p, "wall rolling-friction result") if p.is_file() else None
+    return read_result(p, "wall rolling-friction result") if p.is_file() else None

@@ -94,7 +94,7 @@ def main(argv=None):
     import distributed
 
     if args.sleep:   # Table 9's quadratic as a surface evaluator that sleeps per run
-        from analysis.evaluators import SurfaceEvaluator
+        from analysis.surface import SurfaceEvaluator
         from analysis.reproduce import study_factors
         from analysis.rsm import fit_response_surface
         from seedcal import data

@@ -27,7 +27,7 @@ interval); ``misclassified``, the share of a 101 x 101 grid of the (E, F) box pu
 side of the target. Several seeds (initial plan, noise).
 
 ``--case study``: the study's own surface (the full quadratic fitted to Table 9,
-`analysis.calibrate.study_evaluator`) over Table 8's ranges as the high fidelity, and the same
+`analysis.study.study_evaluator`) over Table 8's ranges as the high fidelity, and the same
 invented low law applied to it (`analysis.synthetic_evaluator.BiasedLowFidelity`) as the low.
 
     .venv/bin/python benchmarks/bench_multifidelity.py [--case synthetic|study] [--seeds 5] [--noise study|SD]
@@ -49,7 +49,7 @@ sys.path.insert(1, str(Path(__file__).resolve().parents[1]))
 
 from machine_info import machine  # noqa: E402
 
-from analysis.calibrate import study_evaluator, study_fixed, study_parameters, study_target  # noqa: E402
+from analysis.study import study_evaluator, study_fixed, study_parameters, study_target# noqa: E402
 from analysis.calibrate_adaptive import RenamedEvaluator  # noqa: E402
 from analysis.inversion import invert  # noqa: E402
 from analysis.multifidelity import multifidelity_surrogate  # noqa: E402

@@ -62,8 +62,8 @@ def table9(corrected: bool = True) -> pd.DataFrame:
 
 
 def parameter_keys() -> dict:
-    """E, F, G -> their configuration keys (`analysis.calibrate.study_parameters`)."""
-    from analysis.calibrate import study_parameters
+    """E, F, G -> their configuration keys (`analysis.study.study_parameters`)."""
+    from analysis.study import study_parameters
     return {p.name: p.key for p in study_parameters()}
 
 

@@ -52,6 +52,7 @@ from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
+from doe.latin_hypercube import latin_hypercube
 
 __all__ = ["adaptive_design", "AdaptiveDesign", "contour_expected_improvement", "band_fraction", "DesignSettings",
            "design_loop", "design_result", "batch_rows", "StopDesign"]
@@ -214,7 +215,6 @@ class AdaptiveDesign(SummaryMixin):
 
 def _initial_frame(initial, free_f, n_initial, seed, response):
     """The initial runs as natural values (and responses where known)."""
-    from doe.latin_hypercube import latin_hypercube
     if initial is None:
         plan = latin_hypercube(free_f, n_initial, seed=seed, optimization="random-cd")
         return plan.frame[[f.name for f in free_f]].reset_index(drop=True)

@@ -38,6 +38,7 @@ from doe.plan import coded_column
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash
+from doe.campaign import _check_same_campaign, _store_rows
 
 __all__ = ["run_adaptive_campaign", "adaptive_state", "stored_settings", "ADAPTIVE_COLUMNS"]
 
@@ -210,7 +211,6 @@ def run_adaptive_campaign(directory: str | os.PathLike, factors: Sequence[Factor
 
 def open_campaign_grow(store: CampaignStore, inputs, seed: int) -> None:
     """Append the runs of `inputs` that the store does not hold (the plan grew by a batch)."""
-    from doe.campaign import _check_same_campaign, _store_rows
     seed, new = _check_same_campaign(store, inputs.frame, inputs.params, inputs.chash, inputs.spec, seed, grow=True)
     if new:
         store.append(_store_rows(inputs, seed, new), n_runs=len(inputs.frame))

@@ -58,6 +58,8 @@ from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash, stamp
 from seedcal.results import SummaryMixin
+from doe.plan import Plan
+from doe.factors import Factor
 
 __all__ = ["run_seed", "run_dir_of", "read_plan_table", "run_campaign", "campaign_status", "campaign_results",
            "CampaignRun", "CampaignStatus", "CampaignResults", "ProgressBar", "PlanInputs", "prepare_plan",
@@ -748,7 +750,6 @@ def execute_pending(store: CampaignStore, directory, evaluator, responses, *, wo
 
 
 def _as_frame(plan, plan_factors, plan_source):
-    from doe.plan import Plan  # local: Plan is only needed for this branch
     if isinstance(plan, (str, os.PathLike)):
         frame, factors = read_plan_table(plan)
         return frame, factors, plan_source or str(plan)
@@ -889,7 +890,6 @@ def campaign_results(directory: str | os.PathLike) -> CampaignResults:
     """The finished runs of the campaign in `directory` as plan + responses."""
     import json
 
-    from doe.factors import Factor
     with CampaignStore.open(directory, readonly=True) as store:
         meta, runs = store.meta, store.runs()
     columns = _json_list(meta.get("plan_columns"))

@@ -57,6 +57,7 @@ from typing import Any, Iterable, Sequence
 from seedcal import __version__
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
+from seedcal.jsonio import dumps
 
 __all__ = ["STORE_NAME", "LOCK_NAME", "FORMAT", "SCHEMA_VERSION", "CampaignStore", "CampaignLock",
            "store_path", "read_ledger", "row_checksum", "blank_lock"]
@@ -718,7 +719,6 @@ def recorded_design_runs(directory, design: str, label: str, settings: dict, col
     (``meta[design]``, compared key by key as strict JSON); otherwise `InputError` names the
     first differing key (`label`: the design's name in messages, e.g. "multi-fidelity")."""
     import pandas as pd
-    from seedcal.jsonio import dumps
     if not CampaignStore.exists(directory):
         return None
     with CampaignStore.open(directory) as store:

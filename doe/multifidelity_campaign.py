@@ -57,9 +57,10 @@ from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
+from doe.adaptive_campaign import open_campaign_grow
 
-__all__ = ["run_multifidelity_campaign", "FidelityEvaluator", "MultiFidelityDesign", "FIDELITY_COLUMN",
-           "multifidelity_state"]
+__all__ = ["run_multifidelity_campaign", "choose_next_run", "FidelityEvaluator", "MultiFidelityDesign",
+           "FIDELITY_COLUMN", "multifidelity_state"]
 
 FIDELITY_COLUMN = "fidelity"
 LEVELS = ("low", "high")
@@ -413,7 +414,7 @@ def run_multifidelity_campaign(directory: str | os.PathLike, factors: Sequence[F
                         break
                     allow_high = max_high is None or n_high < max_high
                     low_pts = done.loc[done[FIDELITY_COLUMN] == "low", [coded_column(n) for n in names]].to_numpy(float)
-                    choice, best_info = _choose(model, cand, low_pts, m, s, target, cost, budget_s - spent,
+                    choice, best_info = choose_next_run(model, cand, low_pts, m, s, target, cost, budget_s - spent,
                                                 allow_high, min_information)
                     if choice is None:
                         if best_info is not None:
@@ -431,7 +432,6 @@ def run_multifidelity_campaign(directory: str | os.PathLike, factors: Sequence[F
                                                              int(frame["run"].max()) + 1), columns=columns)
                     frame = pd.concat([frame, new], ignore_index=True)
                     grown = prepare_plan(frame, ev, plan_factors=list(factors), plan_source="multifidelity design")
-                    from doe.adaptive_campaign import open_campaign_grow
                     open_campaign_grow(store, grown, seed_)
                 else:
                     lv = list(next_rows[FIDELITY_COLUMN])
@@ -476,7 +476,7 @@ def _surrogate_frame(done, names, response) -> pd.DataFrame:
                          "y": done[response].astype(float).to_numpy()})
 
 
-def _choose(model, cand, low_pts, m, s, target, cost, left_s, allow_high, min_information):
+def choose_next_run(model, cand, low_pts, m, s, target, cost, left_s, allow_high, min_information):
     """The best run affordable with `left_s` among those telling at least `min_information`:
     ``((coded point, fidelity, information [nats], information per CPU s, add a low run), None)``;
     ``(None, best information)`` when no affordable run tells enough; ``(None, None)`` when none

@@ -37,7 +37,7 @@ import pandas as pd
 
 from analysis.audit import audit
 from analysis import fit_response_surface, invert   # the public API (docs/api-quickstart.md)
-from analysis.inversion import PolynomialSurface
+from analysis.surface import PolynomialSurface
 from analysis.plots import show
 from analysis.reproduce import published_table10, reproduce, study_factors
 from seedcal import data

@@ -34,7 +34,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.calibrate import calibrate, study_evaluator
+from analysis.calibrate import calibrate
+from analysis.study import study_evaluator
 from analysis.plots import show
 from analysis.reproduce import reproduce
 

@@ -147,7 +147,7 @@ def test_no_tolerance_stop_on_the_space_filling_start_alone():
     # the study's surface over E, F at G = 0.01 (its contour 38.6 is short, at the edge F = 0.3 of
     # the box): the GP of the 7-run start claims a band of ~1 % of the box; with min_batches=0 the
     # design would stop there, before one run was placed near the contour
-    from analysis.calibrate import study_evaluator
+    from analysis.study import study_evaluator
     ev = study_evaluator()
     fs = [Factor("E", 0.01, 0.03), Factor("F", 0.3, 0.5), Factor("G", 0.01, 0.03)]
     kw = dict(response="angle_deg", fixed={"G": 0.01}, budget=12, tolerance=0.02, seed=0, n_candidates=1024)

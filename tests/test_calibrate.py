@@ -20,10 +20,13 @@ import pandas as pd
 import pytest
 from scipy.optimize import brentq
 
-from analysis.calibrate import (CalibrationIncomplete, FreeParameter, calibrate, narrow_range, study_evaluator,
-                                study_parameters)
+from analysis.calibration_files import CalibrationIncomplete
+from analysis.parameters import FreeParameter
+from analysis.calibrate import calibrate, narrow_range
+from analysis.study import study_evaluator, study_parameters
 from analysis.cli import main
-from analysis.evaluators import SurfaceEvaluator, make_evaluator
+from analysis.surface import SurfaceEvaluator
+from analysis.evaluators import make_evaluator
 from doe.campaign import campaign_status
 from seedcal import data as sdata
 from seedcal.errors import InputError
@@ -408,4 +411,4 @@ def test_calibrate_and_the_command_line_share_one_set_of_defaults():
     assert sig["evaluator"].default is None and cli.default_evaluator_spec() == cal.DEFAULT_EVALUATOR
     ev = cal.default_evaluator()                      # what evaluator=None runs: the DEM on smoke
     assert isinstance(ev, DrumEvaluator) and ev.preset == "smoke"
-    assert cal.default_workers(ev) >= 1 and cal.default_workers(cal.study_evaluator()) == 1
+    assert cal.default_workers(ev) >= 1 and cal.default_workers(study_evaluator()) == 1

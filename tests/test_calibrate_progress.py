@@ -84,11 +84,12 @@ def test_a_terminal_gets_one_redrawn_bar():
 
 def test_calibrate_prints_its_banner_before_the_first_stage(tmp_path, monkeypatch, capsys):
     import analysis.calibrate as cal
+    from analysis.calibration_files import CalibrationIncomplete
     seen = {}
 
     def fake(directory, evaluator, **kw):
         seen["out_at_start"] = capsys.readouterr().out   # what a log holds when the first run starts
-        raise cal.CalibrationIncomplete("stopped by the test")
+        raise CalibrationIncomplete("stopped by the test")
 
     monkeypatch.setattr(cal, "calibrate", fake)
     assert main(["calibrate", "--evaluator", "study", "--dir", str(tmp_path / "c")]) == 1

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from analysis.cli import main
-from analysis.evaluators import SurfaceEvaluator, make_evaluator
+from analysis.surface import SurfaceEvaluator
+from analysis.evaluators import make_evaluator
 from doe.campaign import ProgressBar, campaign_results, campaign_status, run_campaign, run_seed
 from doe.campaign_store import CampaignLock, CampaignStore, store_path
 from seedcal import data

@@ -10,7 +10,7 @@ import pickle
 import pandas as pd
 import pytest
 
-from analysis.calibrate import study_evaluator
+from analysis.study import study_evaluator
 from analysis.evaluators import make_evaluator
 from analysis.synthetic_evaluator import SyntheticDrumEvaluator
 from doe.campaign import campaign_results, run_campaign

@@ -10,7 +10,8 @@ import pandas as pd
 import pytest
 
 from analysis.desirability import Goal, individual_desirability, maximize_desirability, overall_desirability
-from analysis.inversion import PolynomialSurface, invert
+from analysis.surface import PolynomialSurface
+from analysis.inversion import invert
 from doe.factors import Factor
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps
@@ -180,7 +181,7 @@ def test_categorical_factor_fixed_and_bad_input():
 
 # -- the compiled evaluator against the fit's own prediction (its slow, obviously correct twin) ----
 def test_evaluator_equals_fit_predict_and_its_gradient_is_exact():
-    from analysis.inversion import _Evaluator
+    from analysis.surface import CompiledSurface
     from analysis.rsm import fit_response_surface
     from seedcal.data import load_table
 
@@ -188,7 +189,7 @@ def test_evaluator_equals_fit_predict_and_its_gradient_is_exact():
     t9 = load_table("table9_bbd_angles")
     fs = [Factor("E", 0.01, 0.03), Factor("F", 0.3, 0.5), Factor("G", 0.01, 0.03)]
     fit = fit_response_surface(t9, "angle_deg", fs, model="quadratic")
-    ev = _Evaluator(fit, ("E", "F"), {"G": 0.013})
+    ev = CompiledSurface(fit, ("E", "F"), {"G": 0.013})
     X = np.column_stack([rng.uniform(0.01, 0.03, 50), rng.uniform(0.3, 0.5, 50)])
     ref = fit.predict(pd.DataFrame({"E": X[:, 0], "F": X[:, 1], "G": 0.013}))["predicted"].to_numpy()
     np.testing.assert_allclose(ev.value(X), ref, rtol=1e-12)
@@ -205,7 +206,7 @@ def test_evaluator_equals_fit_predict_and_its_gradient_is_exact():
            Factor("wall", kind="categorical", levels=("ABS", "Q235", "304")), Factor("fill_percent", 30, 35)]
     fit2 = fit_response_surface(t2, "angle_deg", cat, model="linear")
     fixed = {"variety": "oil", "speed_rpm": "10", "wall": "Q235"}
-    ev2 = _Evaluator(fit2, ("fill_percent",), fixed)
+    ev2 = CompiledSurface(fit2, ("fill_percent",), fixed)
     x = np.linspace(30, 35, 7)[:, None]
     ref2 = fit2.predict(pd.DataFrame({"fill_percent": x[:, 0], **fixed}))["predicted"].to_numpy()
     np.testing.assert_allclose(ev2.value(x), ref2, rtol=1e-12)

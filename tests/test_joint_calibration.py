@@ -10,7 +10,8 @@ import json
 import pandas as pd
 import pytest
 
-from analysis.calibrate import FreeParameter, study_evaluator
+from analysis.parameters import FreeParameter
+from analysis.study import study_evaluator
 from analysis.cli import main
 from analysis.joint_calibration import calibrate_joint, load_conditions
 from analysis.synthetic_evaluator import SyntheticDrumEvaluator

@@ -155,7 +155,7 @@ def test_bad_input_is_refused():
 
 
 def test_biased_low_fidelity_of_the_study_surface():
-    from analysis.calibrate import study_evaluator
+    from analysis.study import study_evaluator
     from analysis.synthetic_evaluator import BiasedLowFidelity
     study = study_evaluator(False)
     low = BiasedLowFidelity(study, cost_s=47)

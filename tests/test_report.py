@@ -20,7 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from analysis.calibrate import calibrate, study_evaluator
+from analysis.calibrate import calibrate
+from analysis.study import study_evaluator
 from analysis.cli import main
 from analysis.report import ADAPTIVE_SECTIONS, CALIBRATION_SECTIONS, REPRODUCE_SECTIONS
 from seedcal.errors import InputError
@@ -189,7 +190,8 @@ def test_wall_and_joint_sections_when_present(calibration_dir, tmp_path):
     import pandas as pd
 
     from analysis.joint_calibration import calibrate_joint
-    from analysis.report import STAGE_SECTIONS, report_directory
+    from analysis.report import STAGE_SECTIONS
+    from analysis.report_folder import report_directory
     from analysis.synthetic_evaluator import SyntheticDrumEvaluator
     from analysis.wall_rolling import calibrate_wall_rolling
     d = tmp_path / "cal"

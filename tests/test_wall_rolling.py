@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.stats import t as student_t
 
-from analysis.calibrate import study_evaluator
+from analysis.study import study_evaluator
 from analysis.cli import main
 from analysis.synthetic_evaluator import SyntheticDrumEvaluator
 from analysis.wall_rolling import calibrate_wall_rolling, crossing, fixed_parameters, study_wall_targets

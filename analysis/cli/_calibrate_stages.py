@@ -56,7 +56,7 @@ def _angles(items):
 
 def run_stage(args, evaluator, fixed, progress) -> int:
     """Run the stage asked for; print its summary or one JSON object."""
-    from analysis.calibrate import CalibrationIncomplete, RESULT_NAME
+    from analysis.calibration_files import CalibrationIncomplete, RESULT_NAME
     from doe.campaign import campaign_folder
     from seedcal.errors import InputError
     from seedcal.jsonio import dumps
@@ -89,7 +89,7 @@ def run_stage(args, evaluator, fixed, progress) -> int:
         return 1
     report = None
     if (d / RESULT_NAME).is_file() and not args.no_report:  # the calibration's report gains the stage's section
-        from analysis.report import report_directory
+        from analysis.report_folder import report_directory
         report = str(report_directory(d))
     if args.json:
         out = res.to_dict()

@@ -8,21 +8,17 @@ from __future__ import annotations
 import sys
 
 from analysis.calibration_defaults import (  # one set of defaults: the API's
-    DEFAULT_EVALUATOR, DEFAULT_IF_UNREACHABLE, IF_UNREACHABLE, default_workers)
+    DEFAULT_EVALUATOR,
+    DEFAULT_IF_UNREACHABLE,
+    IF_UNREACHABLE,
+    default_workers,
+)
 from analysis.calibration_defaults import DEFAULT_EVALUATOR_REASON as DEFAULT_REASON
 
 HELP = "calibrate contact parameters: screening, narrowing, Box-Behnken, fit, inversion, validation, report"
 
 
 def register(sub):
-    from analysis.evaluators import register_evaluator
-
-    # the study's surface as an evaluator kind, built lazily (statsmodels only when used)
-    def _study(arg, options):
-        from analysis.calibrate import make_study_evaluator
-        return make_study_evaluator(arg, options)
-    register_evaluator("study", _study)
-
     p = sub.add_parser(
         "calibrate", help=HELP,
         description=HELP + ". Every stage is a campaign in its own sub-folder of --dir: rerun the same command "
@@ -71,7 +67,7 @@ def register(sub):
     p.add_argument("--json", action="store_true", help="print one strict JSON object")
     from analysis.cli._calibrate_stages import add_arguments  # --stage walls, --conditions (4.3.6, joint)
     add_arguments(p)
-    from analysis.calibrate_multifidelity import add_arguments as add_multifidelity   # --budget-cpu-h, ...
+    from analysis.cli._calibrate_multifidelity import add_arguments as add_multifidelity  # --budget-cpu-h, ...
     add_multifidelity(p)
     p.set_defaults(handler=run)
 
@@ -118,7 +114,7 @@ def expected_runs(args) -> dict:
     study's screening plan, the design's size (it does not depend on the narrowed ranges) and the
     validation repeats. An estimate where the evaluator's domain drops screening levels; each
     stage's campaign gives its own count when it starts."""
-    from analysis.calibrate import study_parameters, study_target
+    from analysis.study import study_parameters, study_target
     from doe.box_behnken import box_behnken
     from doe.central_composite import central_composite
     from doe.factors import Factor
@@ -140,7 +136,8 @@ def expected_runs(args) -> dict:
 
 
 def run(args) -> int:
-    from analysis.calibrate import CalibrationIncomplete, calibrate
+    from analysis.calibration_files import CalibrationIncomplete
+    from analysis.calibrate import calibrate
     from analysis.evaluators import make_evaluator
     from seedcal.errors import InputError
     from seedcal.jsonio import dumps
@@ -176,7 +173,7 @@ def run(args) -> int:
     if _calibrate_stages.wanted(args):  # --stage walls / --conditions: analysis/cli/_calibrate_stages.py
         with no_empty_folder_left(args.dir):
             return _calibrate_stages.run_stage(args, evaluator, _fixed(args.fix), progress)
-    from analysis.calibrate_multifidelity import check_options, run_cli   # analysis/calibrate_multifidelity.py
+    from analysis.cli._calibrate_multifidelity import check_options, run_cli
     if check_options(args):
         with no_empty_folder_left(args.dir):
             return run_cli(args, evaluator, _fixed(args.fix))

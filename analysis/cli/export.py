@@ -69,7 +69,7 @@ def run(args) -> int:
     output_folder(args.out)
     calibration = None
     if args.calibration:
-        from analysis.calibrate import load_calibration
+        from analysis.calibration_files import load_calibration
         calibration = load_calibration(args.calibration)
     preset, why = _preset(args, calibration)
     cfg = load_config(preset, config_file=args.config, sets=args.sets, seed=args.seed)

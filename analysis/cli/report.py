@@ -1,5 +1,5 @@
 """`seedcal report DIR --out report.html`: the self-contained HTML report of a calibration folder
-(or of a `seedcal reproduce --out` folder). Evaluates nothing (`analysis.report.report_directory`)."""
+(or of a `seedcal reproduce --out` folder). Evaluates nothing (`analysis.report_folder.report_directory`)."""
 from __future__ import annotations
 
 import sys
@@ -16,7 +16,7 @@ def register(sub):
 
 
 def run(args) -> int:
-    from analysis.report import report_directory
+    from analysis.report_folder import report_directory
     from seedcal.atomic import check_writable
     from seedcal.jsonio import dumps
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from analysis.measure.media import _as_rgb
 from seedcal.errors import InputError
+from seedcal.atomic import atomic_path
 
 if TYPE_CHECKING:
     from analysis.measure.frame import FrameAngle
@@ -22,7 +23,6 @@ def write_overlay(path, image, frame: FrameAngle):
     from matplotlib.patches import Circle, Rectangle
     from skimage.measure import find_contours
 
-    from seedcal.atomic import atomic_path
     img = _as_rgb(image, str(path))
     if frame.bed.mask is None:
         raise InputError("write_overlay: the frame carries no bed mask (measure it with keep_mask=True)")
@@ -61,7 +61,6 @@ def plot_angle_series(result: MeasureResult, path=None, ax=None):
     """Angle against time (the study's Figures 5-6): every measured frame, the steady part
     shaded, the steady mean, the maxima before collapse marked, the reported angle. Returns the
     Axes; with `path` also writes a PNG (atomically)."""
-    from seedcal.atomic import atomic_path
     t, a = result.times, result.angles_deg
     own = ax is None
     if own and path is not None:  # a file only: a bare Figure, no backend switched

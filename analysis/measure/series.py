@@ -17,6 +17,7 @@ from analysis.measure.media import iter_frames
 from analysis.measure.settings import _pos, _settings
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
+from seedcal.atomic import check_writable
 
 if TYPE_CHECKING:
     from analysis.measure.settings import MeasureSettings
@@ -220,7 +221,6 @@ def measure(paths, *, circle=None, roi=None, every=1, fps=None, regime=None, rpm
         made_dir = not out_dir.exists()
         out_dir.mkdir(exist_ok=True)
     if plot is not None:
-        from seedcal.atomic import check_writable
         check_writable(plot)
     # overlays are written under a pending name and renamed only once every frame is measured,
     # so a frame that fails later leaves no overlay behind (and replaces none already there)
