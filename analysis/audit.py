@@ -465,7 +465,7 @@ class AuditResult(SummaryMixin):
 def _ss_vector(fit, y, sources):
     """Published-SS sources' values for response vector y (design fixed): fast, no refit."""
     a = anova_table(fit.X, y, fit.column_term, fit.terms, ss_type=fit.ss_type, block_X=getattr(fit, "_block_X", None),
-                    point_keys=fit._point_keys())
+                    point_keys=fit.point_keys())
     t = a.table.set_index("source")["ss"]
     return np.array([float(t[s]) if s in t.index and t[s] is not None else np.nan for s in sources])
 

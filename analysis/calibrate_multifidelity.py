@@ -254,7 +254,7 @@ def fidelity_section_html(result: MultiFidelityCalibration, n: int = 61) -> str:
     include in a calibration's report; self-contained (a base64 PNG, no scripts)."""
     import html
 
-    from analysis.plots import _subplots, figure_base64
+    from analysis.plots import subplots, figure_base64
 
     d, fit = result.design, result.fit
     free = [f for f in result.factors if f.name not in result.fixed]
@@ -275,7 +275,7 @@ def fidelity_section_html(result: MultiFidelityCalibration, n: int = 61) -> str:
         pts = pd.DataFrame({a.name: A.ravel(), b.name: B.ravel()})
         bias = fit.bias(pts)
         high = bias["high"].to_numpy().reshape(A.shape)
-        fig, axes = _subplots((13, 4.2), 1, 3)
+        fig, axes = subplots((13, 4.2), 1, 3)
         for ax, title, Zv in ((axes[0], f"runs; high-fidelity {resp}", high),
                               (axes[1], "bias high - low", bias["bias"].to_numpy().reshape(A.shape))):
             cs = ax.contourf(A, B, Zv, levels=14, cmap="viridis")

@@ -37,7 +37,7 @@ from scipy.stats import qmc
 from analysis.surface import CompiledSurface
 from seedcal.errors import InputError
 from seedcal.provenance import stamp
-from analysis.rsm import _back_transform
+from analysis.rsm import back_transform
 
 if TYPE_CHECKING:          # (annotations only: pandas is imported where a frame is built)
     import pandas as pd
@@ -451,5 +451,5 @@ def _fast_surfaces(fits, free, fixed):
         if tr is None:
             out.append(ev.value)
         else:
-            out.append(lambda X, ev=ev, tr=tr: _back_transform(ev.value(X), tr))
+            out.append(lambda X, ev=ev, tr=tr: back_transform(ev.value(X), tr))
     return out

@@ -22,7 +22,7 @@ import pandas as pd
 from scipy import stats
 
 from analysis.anova import aliased_columns, pure_error
-from analysis.rsm import ResponseSurfaceFit, _block_columns, _factor_names, _point_keys, response_values
+from analysis.rsm import ResponseSurfaceFit, block_columns, factor_names, point_keys, response_values
 from doe.coding import resolve_coding
 from doe.terms import model_matrix, model_terms
 from seedcal.errors import InputError
@@ -142,15 +142,15 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
         raise InputError(f"alpha must be between 0 and 1, got {alpha!r}")
     frame = data.reset_index(drop=True)
     y = response_values(frame, response, where)
-    names, options, notes = _factor_names(frame, response, factors, sidecar, block)
+    names, options, notes = factor_names(frame, response, factors, sidecar, block)
     coding = resolve_coding(frame, names, options=options, sidecar=sidecar, where=where)
     facs = coding.factors
     notes = list(notes) + list(coding.notes)
     n = len(y)
-    block_X, _, _ = _block_columns(frame, block, where)
+    block_X, _, _ = block_columns(frame, block, where)
     nb = 0 if block_X is None else block_X.shape[1]
     Xb = np.ones((n, 1)) if nb == 0 else np.column_stack([np.ones(n), block_X])
-    keys = _point_keys(coding.coded, facs)
+    keys = point_keys(coding.coded, facs)
     ss_pe, df_pe = pure_error(y, keys, block_X)
     ms_pe = ss_pe / df_pe if df_pe > 0 else None
     ss_tot = float(((y - y.mean()) ** 2).sum())

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 from scipy import linalg, stats
 
-from analysis.rsm import _factor_names, response_values
+from analysis.rsm import factor_names, response_values
 from doe.coding import coded_points, resolve_coding
 from doe.factors import Factor, as_jsonable_factors
 from seedcal.errors import InputError
@@ -67,7 +67,7 @@ def _kernel(name: str, d: int, length_scale_bounds, noise_bounds, noise_fixed: f
     return ConstantKernel(1.0, SIGNAL_BOUNDS) * corr + noise
 
 
-def _correlation(name: str, A: np.ndarray, B: np.ndarray, ls: np.ndarray) -> np.ndarray:
+def correlation(name: str, A: np.ndarray, B: np.ndarray, ls: np.ndarray) -> np.ndarray:
     """Correlation matrix k(a_i, b_j) (unit variance) of the named kernel."""
     D = (A[:, None, :] - B[None, :, :]) / ls
     r2 = np.einsum("ijk,ijk->ij", D, D)
@@ -81,7 +81,7 @@ def _correlation(name: str, A: np.ndarray, B: np.ndarray, ls: np.ndarray) -> np.
     return (1.0 + s) * np.exp(-s)
 
 
-def _correlation_grad(name: str, A: np.ndarray, B: np.ndarray, ls: np.ndarray) -> np.ndarray:
+def correlation_grad(name: str, A: np.ndarray, B: np.ndarray, ls: np.ndarray) -> np.ndarray:
     """d k(a_i, b_j) / d a_ik, shape (len(A), len(B), d): closed form, finite at r = 0.
 
     RBF: -k (a - b)/l^2. Matern 5/2: -(5/3)(1 + sqrt5 r) exp(-sqrt5 r) (a - b)/l^2.
@@ -170,7 +170,7 @@ class GaussianProcessFit:
         self.noise_variance = self._noise * self._yscale ** 2
         self.noise_sd = math.sqrt(self.noise_variance)
         # R&W Algorithm 2.1 on the standardised response
-        K = self._amp * _correlation(kernel, self._Z, self._Z, self._ls)
+        K = self._amp * correlation(kernel, self._Z, self._Z, self._ls)
         K[np.diag_indices_from(K)] += self._noise + _JITTER
         self._L = linalg.cholesky(K, lower=True)
         yt = (self.y - self._ymean) / self._yscale
@@ -223,7 +223,7 @@ class GaussianProcessFit:
         return coded_points(points, self.factors, where=where, coded=coded)
 
     def _mean(self, Z: np.ndarray) -> np.ndarray:
-        Ks = self._amp * _correlation(self.kernel, np.atleast_2d(Z), self._Z, self._ls)
+        Ks = self._amp * correlation(self.kernel, np.atleast_2d(Z), self._Z, self._ls)
         return self._ymean + self._yscale * (Ks @ self._alpha)
 
     posterior_mean = _mean   # (the mean alone: the inversion's walk needs no sd)
@@ -231,7 +231,7 @@ class GaussianProcessFit:
     def mean_and_sd(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and sd of f at coded points `Z` (n, d) [response units]."""
         Z = np.atleast_2d(np.asarray(Z, dtype=float))
-        Ks = self._amp * _correlation(self.kernel, Z, self._Z, self._ls)
+        Ks = self._amp * correlation(self.kernel, Z, self._Z, self._ls)
         mean = self._ymean + self._yscale * (Ks @ self._alpha)
         v = linalg.solve_triangular(self._L, Ks.T, lower=True)
         var = self._amp - np.einsum("ij,ij->j", v, v)
@@ -240,7 +240,7 @@ class GaussianProcessFit:
     def mean_gradient(self, Z: np.ndarray) -> np.ndarray:
         """Gradient of the posterior mean with respect to the coded factors, (n, d) [response units]."""
         Z = np.atleast_2d(np.asarray(Z, dtype=float))
-        G = self._amp * _correlation_grad(self.kernel, Z, self._Z, self._ls)
+        G = self._amp * correlation_grad(self.kernel, Z, self._Z, self._ls)
         return self._yscale * np.einsum("ijk,j->ik", G, self._alpha)
 
     def _predict(self, Z: np.ndarray, index, alpha: float) -> pd.DataFrame:
@@ -430,7 +430,7 @@ def fit_gaussian_process(data: pd.DataFrame, response: str, factors: Sequence[Fa
         raise InputError(f"{where}: no runs")
     frame = data.reset_index(drop=True)
     y = response_values(frame, response, where)
-    names, options, notes = _factor_names(frame, response, factors, sidecar, None)
+    names, options, notes = factor_names(frame, response, factors, sidecar, None)
     if response in names:
         raise InputError(f"{where}: column {response!r} is both the response and a factor")
     coding = resolve_coding(frame, names, options=options, sidecar=sidecar, where=where)

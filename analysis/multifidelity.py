@@ -59,7 +59,7 @@ import numpy as np
 import pandas as pd
 from scipy import linalg, optimize, stats
 
-from analysis.gp import PosteriorSurface, _correlation, _correlation_grad, fit_gaussian_process
+from analysis.gp import PosteriorSurface, correlation, correlation_grad, fit_gaussian_process
 from analysis.rsm import response_values
 from doe.coding import coded_points
 from doe.factors import Factor, as_jsonable_factors
@@ -95,7 +95,7 @@ class _Delta:
     def __init__(self, Zh, t, H, extra, theta, d, kind, noise_fixed, b0, P):
         self.Zh, self.t, self.H, self.extra, self.b0, self.P = Zh, t, H, extra, b0, P
         self.amp, self.ls, self.noise = _unpack(theta, d, kind, noise_fixed)
-        K = self.amp * _correlation("matern52", Zh, Zh, self.ls)
+        K = self.amp * correlation("matern52", Zh, Zh, self.ls)
         K[np.diag_indices_from(K)] += self.noise + extra + _JITTER
         self.L = linalg.cholesky(K, lower=True)
         KiH = linalg.cho_solve((self.L, True), H)
@@ -108,7 +108,7 @@ class _Delta:
 
     def predict(self, Z, h):
         """Mean and variance at coded Z with regressors h (n, 2), R&W eq. 2.42 (scaled units)."""
-        Ks = self.amp * _correlation("matern52", Z, self.Zh, self.ls)
+        Ks = self.amp * correlation("matern52", Z, self.Zh, self.ls)
         mean = h @ self.b + Ks @ self.alpha
         v = linalg.solve_triangular(self.L, Ks.T, lower=True)
         R = h - Ks @ self.KiH
@@ -116,10 +116,10 @@ class _Delta:
         return mean, np.maximum(var, 0.0)
 
     def delta_mean(self, Z):
-        return self.amp * _correlation("matern52", Z, self.Zh, self.ls) @ self.alpha
+        return self.amp * correlation("matern52", Z, self.Zh, self.ls) @ self.alpha
 
     def delta_grad(self, Z):
-        G = self.amp * _correlation_grad("matern52", Z, self.Zh, self.ls)
+        G = self.amp * correlation_grad("matern52", Z, self.Zh, self.ls)
         return np.einsum("ijk,j->ik", G, self.alpha)
 
 
@@ -134,7 +134,7 @@ def _unpack(theta, d, kind, noise_fixed):
 def _neg_log_evidence(theta, Zh, r0, H, extra, d, kind, noise_fixed, P):
     """-log N(r0; 0, K + H P H^T): the high runs' marginal likelihood, rho and beta integrated out."""
     amp, ls, noise = _unpack(theta, d, kind, noise_fixed)
-    C = amp * _correlation("matern52", Zh, Zh, ls) + H @ P @ H.T
+    C = amp * correlation("matern52", Zh, Zh, ls) + H @ P @ H.T
     C[np.diag_indices_from(C)] += noise + extra + _JITTER
     try:
         L = linalg.cholesky(C, lower=True)
@@ -228,11 +228,11 @@ class MultiFidelityFit(SummaryMixin):
         ys2 = lf._yscale ** 2
 
         def low_cov(A, B):
-            KA = lf._amp * _correlation(lf.kernel, lf._Z, A, lf._ls)
-            KB = lf._amp * _correlation(lf.kernel, lf._Z, B, lf._ls)
+            KA = lf._amp * correlation(lf.kernel, lf._Z, A, lf._ls)
+            KB = lf._amp * correlation(lf.kernel, lf._Z, B, lf._ls)
             vA = linalg.solve_triangular(lf._L, KA, lower=True)
             vB = linalg.solve_triangular(lf._L, KB, lower=True)
-            return ys2 * (lf._amp * _correlation(lf.kernel, A, B, lf._ls) - vA.T @ vB)
+            return ys2 * (lf._amp * correlation(lf.kernel, A, B, lf._ls) - vA.T @ vB)
 
         cl = low_cov(Zc, Zr)
         vl = np.diag(low_cov(Zr, Zr))
@@ -242,12 +242,12 @@ class MultiFidelityFit(SummaryMixin):
         def parts(Z):
             ml, _ = lf.mean_and_sd(Z)
             h = np.column_stack([(ml - self._centre) / self._scale, np.ones(len(Z))])
-            Ks = dl.amp * _correlation("matern52", Z, dl.Zh, dl.ls)
+            Ks = dl.amp * correlation("matern52", Z, dl.Zh, dl.ls)
             return Ks, linalg.solve_triangular(dl.L, Ks.T, lower=True), h - Ks @ dl.KiH
 
         Kc, vc, Rc = parts(Zc)
         Kr, vr, Rr = parts(Zr)
-        cd = dl.amp * _correlation("matern52", Zc, Zr, dl.ls) - vc.T @ vr + Rc @ dl.Sb @ Rr.T
+        cd = dl.amp * correlation("matern52", Zc, Zr, dl.ls) - vc.T @ vr + Rc @ dl.Sb @ Rr.T
         vd = dl.amp - np.einsum("ij,ij->j", vr, vr) + np.einsum("ij,jk,ik->i", Rr, dl.Sb, Rr)
         red_high = red_low + self._scale ** 2 * cd ** 2 / (np.maximum(vd, 0.0) + dl.noise)
         return {"low": red_low, "high": red_high}

@@ -29,7 +29,7 @@ __all__ = ["figure_png", "figure_base64", "show", "single_factor_plot", "diagnos
 _TARGET_STYLE = dict(color="#c0392b", lw=1.4, ls="--")
 
 
-def _subplots(figsize, *args, **kwargs):
+def subplots(figsize, *args, **kwargs):
     """``pyplot.subplots`` without pyplot: a Figure and its axes."""
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(*args, **kwargs)
@@ -91,7 +91,7 @@ def single_factor_plot(narrowing: pd.DataFrame, screening: pd.DataFrame, respons
     """One panel per swept factor: response at each level (every run and the level means), the
     target line, the range kept for the design shaded."""
     n = len(narrowing)
-    fig, axes = _subplots((3.6 * n, 3.2), 1, n, squeeze=False)
+    fig, axes = subplots((3.6 * n, 3.2), 1, n, squeeze=False)
     for ax, row in zip(axes[0], narrowing.itertuples()):
         sw = screening[screening["sweep"] == row.factor]
         ax.plot(sw[row.factor], sw[response], "o", ms=4, color="#7f8c8d", alpha=0.7, label="runs")
@@ -110,7 +110,7 @@ def single_factor_plot(narrowing: pd.DataFrame, screening: pd.DataFrame, respons
 def diagnostics_plot(fit, box_cox=None):
     """Normal plot of the studentised residuals, residuals vs predicted, predicted vs actual,
     Box-Cox (ln residual SS against lambda, with its interval)."""
-    fig, axes = _subplots((9, 7.2), 2, 2)
+    fig, axes = subplots((9, 7.2), 2, 2)
     e = np.asarray(fit.resid, dtype=float)
     h = np.asarray(fit.leverage, dtype=float)
     if fit.mse:
@@ -179,7 +179,7 @@ def perturbation_plot(fit, reference: Mapping[str, float] | None = None, n: int 
     if reference:
         ref.update({k: float(f.to_coded(reference[k])) for f in fit.factors for k in [f.name] if k in reference})
     t = np.linspace(-1, 1, n)
-    fig, ax = _subplots(figsize=(5.2, 3.8))
+    fig, ax = subplots(figsize=(5.2, 3.8))
     for f in fit.factors:
         coded = {g.name: np.full(n, ref[g.name]) for g in fit.factors}
         coded[f.name] = t
@@ -335,7 +335,7 @@ def contour_plot(fit, x: str, y: str, others: Mapping[str, float], target: float
     and draws its edges; `runs` (a design's runs: `x`, `y`, ``run``, ``point_type``) marks the
     runs, initial ones as squares, the others numbered in run order."""
     box = _keep_in_box(fit, x, y, box, [mark])
-    fig, ax = _subplots(figsize=(5.6, 4.6))
+    fig, ax = subplots(figsize=(5.6, 4.6))
     _, has_target = _contour_axes(fig, ax, fit, x, y, others, target, curve, solutions, mark, mark_label,
                                         reference, reference_label, box, band, runs, design)
     held = ", ".join(f"{k} = {v:.4g}" for k, v in others.items() if k not in (x, y))
@@ -362,7 +362,7 @@ def contour_slices(fit, x: str, y: str, others: Mapping[str, float], target: flo
     grids = [_grid(fit, x, y, {**others, slice_factor: v})[2] for v in levels]
     lo, hi = min(float(g.min()) for g in grids), max(float(g.max()) for g in grids)
     shared = np.linspace(lo, hi, 15)
-    fig, axes = _subplots((4.2 * len(levels) + 1.2, 4.4), 1, len(levels), squeeze=False)
+    fig, axes = subplots((4.2 * len(levels) + 1.2, 4.4), 1, len(levels), squeeze=False)
     for ax, v in zip(axes[0], levels):
         held = {**others, slice_factor: v}
         m = mark if mark and slice_factor in mark and abs(float(mark[slice_factor]) - v) <= 1e-9 * (f.high - f.low) \
@@ -425,7 +425,7 @@ def surface3d_plot(fit, x: str, y: str, others: Mapping[str, float], target: flo
 def validation_plot(validation: pd.DataFrame, response: str, target: float, predicted: float | None = None,
                     pi: Sequence | None = None, study: float | None = None):
     """Validation runs (one point per packing), their mean, the target, the model's prediction."""
-    fig, ax = _subplots(figsize=(5.2, 3.4))
+    fig, ax = subplots(figsize=(5.2, 3.4))
     y = validation[response].to_numpy(dtype=float)
     ax.plot(validation["run"], y, "o", color="#2c3e50", label="validation runs")
     ax.axhline(y.mean(), color="#2c3e50", lw=1, label=f"mean {y.mean():.4g}")
@@ -448,7 +448,7 @@ def validation_plot(validation: pd.DataFrame, response: str, target: float, pred
 def curves_plot(curves: Mapping[str, pd.DataFrame], x: str, y: str, point: Mapping[str, float] | None = None,
                 title: str = ""):
     """Solution curves of several models in one (x, y) plane, with a reference point."""
-    fig, ax = _subplots(figsize=(5.8, 4.2))
+    fig, ax = subplots(figsize=(5.8, 4.2))
     for name, c in curves.items():
         if len(c):
             ax.plot(c[x], c[y], lw=1.5, label=name)
@@ -465,7 +465,7 @@ def curves_plot(curves: Mapping[str, pd.DataFrame], x: str, y: str, point: Mappi
 
 def angle_series_plot(series: Mapping[str, pd.DataFrame]):
     """Angle time series of DEM runs (t [s], angle [deg]), one line per run."""
-    fig, ax = _subplots(figsize=(6, 3.2))
+    fig, ax = subplots(figsize=(6, 3.2))
     for name, s in series.items():
         cols = list(s.columns)
         ax.plot(s[cols[0]], s[cols[1]], lw=1, label=name)
@@ -481,7 +481,7 @@ def angle_series_plot(series: Mapping[str, pd.DataFrame]):
 def band_fraction_plot(history: pd.DataFrame, tolerance: float | None = None):
     """An adaptive design's progress, one point per batch: the share of the box inside the
     target contour's band and the largest posterior sd inside it, against the runs so far."""
-    fig, axes = _subplots((8.4, 3.2), 1, 2)
+    fig, axes = subplots((8.4, 3.2), 1, 2)
     n = history["n_runs"].to_numpy(dtype=float)
     ax = axes[0]
     ax.plot(n, 100 * history["band_fraction"].to_numpy(dtype=float), "-o", color="#2c3e50", ms=4)
@@ -509,7 +509,7 @@ def gp_diagnostics_plot(fit, loo_predicted: Sequence | None = None):
     cross-validated predictions `loo_predicted` when given, else the fit's closed-form ones),
     and the standardised leave-one-out residuals ``(y_i - mu_-i) / sigma_-i`` (R&W eq. 5.12,
     hyperparameters held) against run order and on a normal probability plot."""
-    fig, axes = _subplots((12, 3.8), 1, 3)
+    fig, axes = subplots((12, 3.8), 1, 3)
     y = np.asarray(fit.y, dtype=float)
     loo = np.asarray(fit.loo_predicted if loo_predicted is None else loo_predicted, dtype=float)
     ax = axes[0]
@@ -556,7 +556,7 @@ def gp_profile_plot(fit, target: float, runs: pd.DataFrame | None = None, mark: 
     (f,) = fit.factors
     x = np.linspace(f.low, f.high, n)
     p = fit.predict(pd.DataFrame({f.name: x}), alpha=alpha)
-    fig, ax = _subplots(figsize=(5.6, 3.8))
+    fig, ax = subplots(figsize=(5.6, 3.8))
     ax.fill_between(x, p["pi_low"], p["pi_high"], color="#3498db", alpha=0.15, label=f"{100 * (1 - alpha):g} % predictive")
     ax.fill_between(x, p["ci_low"], p["ci_high"], color="#3498db", alpha=0.35, label=f"{100 * (1 - alpha):g} % credible")
     ax.plot(x, p["predicted"], color="#2c3e50", lw=1.5, label="posterior mean")
@@ -584,7 +584,7 @@ def interaction_plot(fit, x: str, trace: str, others: Mapping[str, float] | None
             raise ValueError(f"{name!r} is not a numeric factor of the fit")
     held = {f.name: (others or {}).get(f.name, f.centre if f.is_numeric else f.levels[0]) for f in fit.factors}
     xs = np.linspace(fmap[x].low, fmap[x].high, n)
-    fig, ax = _subplots(figsize=(5.2, 3.9))
+    fig, ax = subplots(figsize=(5.2, 3.9))
     for level, colour in ((fmap[trace].low, "#2c3e50"), (fmap[trace].high, "#c0392b")):
         pts = pd.DataFrame({**{k: [v] * n for k, v in held.items()}, x: xs, trace: [level] * n})
         p = fit.predict(pts, alpha=alpha)
@@ -617,7 +617,7 @@ def cube_plot(fit, factors: Sequence[str] | None = None, others: Mapping[str, fl
     pred = fit.predict(pts)["predicted"].to_numpy()
     # oblique projection: the third axis drawn up and to the right
     proj = np.column_stack([corners[:, 0] + 0.45 * corners[:, 2], corners[:, 1] + 0.35 * corners[:, 2]])
-    fig, ax = _subplots(figsize=(5.2, 4.4))
+    fig, ax = subplots(figsize=(5.2, 4.4))
     for i in range(8):
         for j in range(i + 1, 8):
             if np.sum(corners[i] != corners[j]) == 1:  # an edge of the cube
@@ -643,7 +643,7 @@ def fds_plot(evaluations: Mapping[str, object] | object):
     evaluation (`doe.evaluate_design`) or several by name: the scaled prediction variance below
     which each fraction of the region lies."""
     evs = evaluations if isinstance(evaluations, Mapping) else {getattr(evaluations, "design", "design"): evaluations}
-    fig, ax = _subplots(figsize=(5.2, 3.9))
+    fig, ax = subplots(figsize=(5.2, 3.9))
     for name, ev in evs.items():
         if not ev.fds:
             continue
@@ -687,7 +687,7 @@ def regime_map_plot(points: Sequence[tuple], targets: Sequence[float] = (38.0, 3
     over fill and seed-wall friction, with DEM runs (`regime_point` tuples) marked by regime."""
     from dem_core.slip import critical_wall_friction
     fills = np.linspace(0.05, 0.95, 181)
-    fig, ax = _subplots(figsize=(6.4, 4.4))
+    fig, ax = subplots(figsize=(6.4, 4.4))
     for t, ls in zip(targets, (":", "-", "--")):
         ax.plot(fills, [critical_wall_friction(f, t) for f in fills], ls, color="k", lw=1.2,
                 label=f"slip boundary at {t:g} deg")

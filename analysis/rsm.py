@@ -72,7 +72,7 @@ def response_values(frame: pd.DataFrame, response: str, where: str = "data") -> 
     return vals
 
 
-def _factor_names(frame: pd.DataFrame, response: str, factors, sidecar, block) -> tuple[list[str], dict, list[str]]:
+def factor_names(frame: pd.DataFrame, response: str, factors, sidecar, block) -> tuple[list[str], dict, list[str]]:
     """Factor names, the explicit definitions, and notes about how the names were found.
 
     Named factors (`factors`) are the factors, and nothing else is: the other columns are
@@ -118,7 +118,7 @@ def _factor_names(frame: pd.DataFrame, response: str, factors, sidecar, block) -
     return [str(n) for n in names], options, notes
 
 
-def _block_columns(frame: pd.DataFrame, block: str | None, where: str):
+def block_columns(frame: pd.DataFrame, block: str | None, where: str):
     if block is None:
         return None, (), np.zeros(len(frame), dtype=object)
     if block not in frame.columns:
@@ -380,9 +380,9 @@ class ResponseSurfaceFit:
         frame = pd.DataFrame(out, index=coded.index)
         tr = getattr(self, "transform", None)
         if tr is not None:  # back to the response's units: a monotone map, decreasing for lambda < 0
-            frame["predicted_actual"] = _back_transform(frame["predicted"], tr)
+            frame["predicted_actual"] = back_transform(frame["predicted"], tr)
             for a, b in (("ci_low", "ci_high"), ("pi_low", "pi_high")):
-                lo, hi = _back_transform(frame[a], tr), _back_transform(frame[b], tr)
+                lo, hi = back_transform(frame[a], tr), back_transform(frame[b], tr)
                 frame[f"{a}_actual"], frame[f"{b}_actual"] = np.fmin(lo, hi), np.fmax(lo, hi)
         return frame
 
@@ -402,10 +402,10 @@ class ResponseSurfaceFit:
     def anova_table(self, ss_type: int = 3) -> AnovaResult:
         """The ANOVA with partial (3) or sequential (1) sums of squares."""
         return anova_table(self.X, self.y, self.column_term, self.terms, ss_type=ss_type,
-                           block_X=self._block_X, point_keys=self._point_keys(), where=self.where)
+                           block_X=self._block_X, point_keys=self.point_keys(), where=self.where)
 
-    def _point_keys(self):
-        return _point_keys(self.coded, self.factors)
+    def point_keys(self):
+        return point_keys(self.coded, self.factors)
 
     def refit(self, terms: Sequence[str] | str) -> "ResponseSurfaceFit":
         """The same data and coding with another model (a standard model name or a term list)."""
@@ -517,7 +517,7 @@ def _hierarchical(terms) -> bool:
     return is_hierarchical(terms)
 
 
-def _point_keys(coded: pd.DataFrame, factors) -> list:
+def point_keys(coded: pd.DataFrame, factors) -> list:
     cols = []
     for f in factors:
         v = coded[f.name].to_numpy()
@@ -595,7 +595,7 @@ def fit_response_surface(data: pd.DataFrame, response: str, factors: Sequence[Fa
     tr = _transform_spec(transform, transform_shift, y, response, where)
     if tr is not None:
         y = _forward_transform(y, tr)
-    names, options, notes = _factor_names(frame, response, factors, sidecar, block)
+    names, options, notes = factor_names(frame, response, factors, sidecar, block)
     if response in names:
         raise InputError(f"{where}: column {response!r} is both the response and a factor")
     _check_stray_text(frame, names, options, sidecar, where)
@@ -620,7 +620,7 @@ def fit_response_surface(data: pd.DataFrame, response: str, factors: Sequence[Fa
     if idle and model_name != "mean":
         notes.append(f"factor(s) {', '.join(idle)} in no model term: they still tell design points apart (pure error, "
                      f"lack of fit); name the factors (--factor, factors=) to leave them out")
-    block_X, block_levels, _ = _block_columns(frame, block, where)
+    block_X, block_levels, _ = block_columns(frame, block, where)
     nb = 0 if block_X is None else block_X.shape[1]
     p = X.shape[1] + nb
     n = len(y)
@@ -636,7 +636,7 @@ def fit_response_surface(data: pd.DataFrame, response: str, factors: Sequence[Fa
         raise InputError(f"{where}: term(s) {', '.join(bad)} aliased with earlier terms in this design; "
                          f"drop them or choose a smaller model")
     ols = sm.OLS(y, Xf).fit()
-    keys = _point_keys(coding.coded, facs)
+    keys = point_keys(coding.coded, facs)
     term_names = [term_name(t) for t in term_list]
     anova = anova_table(X, y, col_term, term_names, ss_type=ss_type, block_X=block_X, point_keys=keys, where=where)
     if block is None:
@@ -684,7 +684,7 @@ def _forward_transform(y, tr):
     return np.log(z) if tr["lambda"] == 0 else z ** tr["lambda"]
 
 
-def _back_transform(v, tr):
+def back_transform(v, tr):
     v = np.asarray(v, dtype=float)
     lam = tr["lambda"]
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -315,7 +315,7 @@ def adaptive_design(factors: Sequence[Factor], evaluator: Callable, target: floa
     -------
     AdaptiveDesign
     """
-    st = _settings(factors, target, response=response, fixed=fixed, initial=initial, n_initial=n_initial,
+    st = design_settings(factors, target, response=response, fixed=fixed, initial=initial, n_initial=n_initial,
                    batch_size=batch_size, budget=budget, tolerance=tolerance, seed=seed, n_candidates=n_candidates,
                    z=z, min_batches=min_batches)
     if not callable(evaluator) or not callable(surrogate):
@@ -377,7 +377,7 @@ class DesignSettings:
                             "seed": self.seed, "factors": [f.to_dict() for f in self.factors]})
 
 
-def _settings(factors, target, *, response, fixed, initial, n_initial, batch_size, budget, tolerance, seed,
+def design_settings(factors, target, *, response, fixed, initial, n_initial, batch_size, budget, tolerance, seed,
               n_candidates, z, min_batches=1) -> DesignSettings:
     factors = check_factors(factors, min_count=1, design="adaptive_design", numeric_only=True)
     fmap = {f.name: f for f in factors}

@@ -29,8 +29,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import pandas as pd
 
-from doe.adaptive import AdaptiveDesign, StopDesign, _settings, batch_rows, design_loop, design_result
-from doe.campaign import (WorkerPools, _adaptive_meta, _check_where, _nonneg_int, _status_from_store, campaign_folder,
+from doe.adaptive import AdaptiveDesign, StopDesign, design_settings, batch_rows, design_loop, design_result
+from doe.campaign import (WorkerPools, adaptive_meta, check_where, nonneg_int, status_from_store, campaign_folder,
                           execute_pending, open_campaign, prepare_plan)
 from doe.campaign_store import CampaignLock, CampaignStore, recorded_design_runs
 from doe.factors import Factor
@@ -38,7 +38,7 @@ from doe.plan import coded_column
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash
-from doe.campaign import _check_same_campaign, _store_rows
+from doe.campaign import check_same_campaign, store_rows
 
 __all__ = ["run_adaptive_campaign", "adaptive_state", "stored_settings", "ADAPTIVE_COLUMNS"]
 
@@ -67,7 +67,7 @@ def _surrogate_config(surrogate, surrogate_config) -> dict:
 def adaptive_state(directory: str | os.PathLike) -> dict | None:
     """An adaptive campaign's stored settings and state (None for a campaign of a fixed plan)."""
     with CampaignStore.open(directory, readonly=True) as store:
-        return _adaptive_meta(store.meta)
+        return adaptive_meta(store.meta)
 
 
 def stored_settings(directory: str | os.PathLike) -> dict | None:
@@ -117,8 +117,8 @@ def run_adaptive_campaign(directory: str | os.PathLike, factors: Sequence[Factor
     holding another campaign, or a resume with other settings (nothing recorded is changed).
     """
     t0 = time.perf_counter()
-    _check_where(workers, dask)
-    seed = _nonneg_int(seed, "seed")
+    check_where(workers, dask)
+    seed = nonneg_int(seed, "seed")
     if not callable(evaluator) or not callable(surrogate):
         raise InputError("evaluator and surrogate must be callables")
     responses = [str(r) for r in (getattr(evaluator, "responses", None) or [])]
@@ -128,7 +128,7 @@ def run_adaptive_campaign(directory: str | os.PathLike, factors: Sequence[Factor
         response = responses[0]
     elif responses and response not in responses:
         raise InputError(f"response {response!r}: the evaluator returns {', '.join(responses)}")
-    st = _settings(factors, target, response=response, fixed=fixed, initial=initial, n_initial=n_initial,
+    st = design_settings(factors, target, response=response, fixed=fixed, initial=initial, n_initial=n_initial,
                    batch_size=batch_size, budget=budget, tolerance=tolerance, seed=seed, n_candidates=n_candidates,
                    z=z, min_batches=min_batches)
     if response in st.start.columns:
@@ -202,7 +202,7 @@ def run_adaptive_campaign(directory: str | os.PathLike, factors: Sequence[Factor
                 "stopped": loop.stopped, "n_runs": len(loop.rows), "batches": (last or {}).get("batch"),
                 "band_fraction": (last or {}).get("band_fraction"), "budget": st.budget,
                 "tolerance": st.tolerance, "finished": loop.stopped in ("tolerance", "budget", "unreachable")}))
-            status = _status_from_store(store, directory)
+            status = status_from_store(store, directory)
     campaign = {"directory": str(directory), "evaluator": inputs.spec, "config_hash": inputs.chash, "seed": seed_,
                 "resumed": resumed, "done": status.done, "failed": status.failed, "pending": status.pending,
                 "wall_s": time.perf_counter() - t0}
@@ -211,6 +211,6 @@ def run_adaptive_campaign(directory: str | os.PathLike, factors: Sequence[Factor
 
 def open_campaign_grow(store: CampaignStore, inputs, seed: int) -> None:
     """Append the runs of `inputs` that the store does not hold (the plan grew by a batch)."""
-    seed, new = _check_same_campaign(store, inputs.frame, inputs.params, inputs.chash, inputs.spec, seed, grow=True)
+    seed, new = check_same_campaign(store, inputs.frame, inputs.params, inputs.chash, inputs.spec, seed, grow=True)
     if new:
-        store.append(_store_rows(inputs, seed, new), n_runs=len(inputs.frame))
+        store.append(store_rows(inputs, seed, new), n_runs=len(inputs.frame))

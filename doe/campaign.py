@@ -79,12 +79,12 @@ def run_seed(campaign_seed: int, run: int) -> int:
     and do not depend on how many runs the plan has or in which order they are evaluated.
     63 bits so that it fits SQLite's signed 64-bit INTEGER.
     """
-    campaign_seed, run = _nonneg_int(campaign_seed, "seed"), _nonneg_int(run, "run")
+    campaign_seed, run = nonneg_int(campaign_seed, "seed"), nonneg_int(run, "run")
     hi, lo = np.random.SeedSequence(campaign_seed, spawn_key=(run,)).generate_state(2, dtype=np.uint32)
     return ((int(hi) << 32) | int(lo)) >> 1
 
 
-def _nonneg_int(v, what: str) -> int:
+def nonneg_int(v, what: str) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < 0:
         raise InputError(f"{what} must be a non-negative integer, got {v!r}")
     return int(v)
@@ -597,9 +597,9 @@ def run_campaign(plan, directory: str | os.PathLike, evaluator: Callable, *, wor
     foreign store, or another campaign running on the folder; nothing recorded is changed then.
     """
     t0 = time.perf_counter()
-    _check_where(workers, dask)
+    check_where(workers, dask)
     if seed is not None:
-        seed = _nonneg_int(seed, "seed")
+        seed = nonneg_int(seed, "seed")
     inputs = prepare_plan(plan, evaluator, plan_factors, plan_source)
     directory = campaign_folder(directory)
     notes: list[str] = []
@@ -611,7 +611,7 @@ def run_campaign(plan, directory: str | os.PathLike, evaluator: Callable, *, wor
             if counts["failed"] and not retry_failed:
                 notes.append(f"{counts['failed']} runs failed before and were not retried "
                              f"(use retry_failed / --retry-failed)")
-            status = _status_from_store(store, directory)
+            status = status_from_store(store, directory)
     return CampaignRun(status=status, evaluated=counts["evaluated"], skipped_done=counts["done"],
                        retried=counts["failed"] if retry_failed else 0,
                        skipped_failed=0 if retry_failed else counts["failed"], resumed=resumed,
@@ -636,7 +636,7 @@ class PlanInputs:
     responses: list
 
 
-def _check_where(workers, dask) -> None:
+def check_where(workers, dask) -> None:
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}")
     if dask is not None and workers != 1:
@@ -676,7 +676,7 @@ def campaign_folder(directory) -> Path:
     return directory
 
 
-def _store_rows(inputs: PlanInputs, seed: int, indices) -> list[dict]:
+def store_rows(inputs: PlanInputs, seed: int, indices) -> list[dict]:
     frame = inputs.frame
     return [{"run": int(frame["run"].iloc[i]), "plan_row": _plan_row(frame, i), "params": inputs.params[i],
              "seed": run_seed(seed, int(frame["run"].iloc[i])), "config_hash": inputs.chash} for i in indices]
@@ -699,10 +699,10 @@ def open_campaign(directory: Path, inputs: PlanInputs, seed: int | None, *, extr
             if store.meta.get("design") == "adaptive" and not grow:
                 raise InputError(f"{directory}: this folder holds an adaptive campaign; continue it with "
                                  f"`seedcal run --design adaptive --dir {directory}` and its settings")
-            seed, new = _check_same_campaign(store, inputs.frame, inputs.params, inputs.chash, inputs.spec, seed,
+            seed, new = check_same_campaign(store, inputs.frame, inputs.params, inputs.chash, inputs.spec, seed,
                                              grow=grow)
             if new:
-                store.append(_store_rows(inputs, seed, new), n_runs=len(inputs.frame))
+                store.append(store_rows(inputs, seed, new), n_runs=len(inputs.frame))
         except BaseException:
             store.close()
             raise
@@ -713,7 +713,7 @@ def open_campaign(directory: Path, inputs: PlanInputs, seed: int | None, *, extr
             "responses": dumps(inputs.responses), "plan_columns": dumps([str(c) for c in inputs.frame.columns]),
             "plan_factors": dumps([f.to_dict() for f in inputs.factors] if inputs.factors else None),
             "plan_source": inputs.where, "n_runs": len(inputs.frame), **dict(extra_meta or {})}
-    store = CampaignStore.create(directory, meta, _store_rows(inputs, seed, range(len(inputs.frame))))
+    store = CampaignStore.create(directory, meta, store_rows(inputs, seed, range(len(inputs.frame))))
     return store, seed, False
 
 
@@ -760,7 +760,7 @@ def _as_frame(plan, plan_factors, plan_source):
     raise InputError(f"plan must be a CSV path, a Plan or a DataFrame, not {type(plan).__name__}")
 
 
-def _check_same_campaign(store: CampaignStore, frame, params, chash, spec, seed, grow: bool = False
+def check_same_campaign(store: CampaignStore, frame, params, chash, spec, seed, grow: bool = False
                          ) -> tuple[int, list[int]]:
     """The stored seed, and the plan rows (indices) to append (only with `grow`)."""
     meta = store.meta
@@ -799,7 +799,7 @@ def _check_same_campaign(store: CampaignStore, frame, params, chash, spec, seed,
     return stored_seed, new
 
 
-def _status_from_store(store: CampaignStore, directory) -> CampaignStatus:
+def status_from_store(store: CampaignStore, directory) -> CampaignStatus:
     meta, runs = store.meta, store.runs()
     counts = {s: sum(r["status"] == s for r in runs) for s in ("done", "failed", "pending")}
     responses = _json_list(meta.get("responses"))
@@ -820,10 +820,10 @@ def _status_from_store(store: CampaignStore, directory) -> CampaignStatus:
         pending=counts["pending"], responses=tuple(responses),
         runs=tuple({"run": r["run"], "status": r["status"], "seed": r["seed"], "attempts": r["attempts"],
                     "wall_s": r["wall_s"], "error": r["error"]} for r in runs),
-        notes=tuple(notes), adaptive=_adaptive_meta(meta))
+        notes=tuple(notes), adaptive=adaptive_meta(meta))
 
 
-def _adaptive_meta(meta) -> dict | None:
+def adaptive_meta(meta) -> dict | None:
     """An adaptive campaign's settings and state from the store's meta (`doe.adaptive_campaign`)."""
     import json
     if meta.get("design") != "adaptive":
@@ -840,7 +840,7 @@ def _json_list(text):
 def campaign_status(directory: str | os.PathLike) -> CampaignStatus:
     """Progress of the campaign in `directory` (read-only; works while the campaign runs)."""
     with CampaignStore.open(directory, readonly=True) as store:
-        return _status_from_store(store, directory)
+        return status_from_store(store, directory)
 
 
 # ---------------------------------------------------------------------------------- export

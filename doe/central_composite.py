@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from doe.factorial import _search_generators, check_count, replicate_points, two_level_full
+from doe.factorial import search_generators, check_count, replicate_points, two_level_full
 from doe.factors import Factor, check_factors
 from doe.plan import Plan
 from seedcal.errors import InputError
@@ -53,7 +53,7 @@ _ALIASES = {"face-centred": "face", "face-centered": "face", "face_centred": "fa
 def _factorial_portion(k: int, resolution: int | None) -> tuple[np.ndarray, list[str]]:
     if resolution is None:
         return two_level_full(k), []
-    masks, q = _search_generators(k, resolution)
+    masks, q = search_generators(k, resolution)
     base = two_level_full(q)
     cols = [base[:, i] for i in range(q)]
     cols += [np.prod([base[:, i] for i in range(q) if m >> i & 1], axis=0) for m in masks]

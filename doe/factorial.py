@@ -61,7 +61,7 @@ def two_level_full(k: int) -> np.ndarray:
     return 2.0 * fullfact([2] * int(k)) - 1.0
 
 
-def _mixed_levels(levels_per_factor: Sequence[int]) -> np.ndarray:
+def mixed_levels(levels_per_factor: Sequence[int]) -> np.ndarray:
     """Index grid of a mixed-level full factorial in Yates order (first index fastest): pyDOE3's
     ``fullfact``."""
     return fullfact(list(levels_per_factor)).astype(int)
@@ -109,7 +109,7 @@ def full_factorial(factors: Sequence[Factor], n_levels: int = 2, center: int = 0
         raise InputError("full_factorial: centre points need all factors numeric "
                          f"(factor {next(f.name for f in factors if not f.is_numeric)!r} is categorical)")
     levels = [factor_levels(f, n_levels) for f in factors]
-    idx = _mixed_levels([len(lv) for lv in levels])
+    idx = mixed_levels([len(lv) for lv in levels])
     if len(idx) > 1_000_000:
         raise InputError(f"full_factorial: {len(idx)} runs is too many (limit 1000000)")
     cols = {f.name: [lv[i] for i in idx[:, j]] for j, (f, lv) in enumerate(zip(factors, levels))}
@@ -205,7 +205,7 @@ def _resolution(wlp: Sequence[int]) -> int | None:
     return None  # full factorial: no words
 
 
-def _search_generators(k: int, resolution: int) -> tuple[list[int], int]:
+def search_generators(k: int, resolution: int) -> tuple[list[int], int]:
     """Fewest-run, then minimum-aberration, generator set reaching `resolution`."""
     for q in range(1, k + 1):
         p = k - q
@@ -281,7 +281,7 @@ def fractional_factorial(factors: Sequence[Factor], generators: Sequence[str] | 
         q = k - len(masks)
     else:
         resolution = check_count(resolution, "resolution", "fractional_factorial", minimum=3)
-        masks, q = _search_generators(k, resolution)
+        masks, q = search_generators(k, resolution)
         signs = [1] * len(masks)
     base = two_level_full(q)
     cols = [base[:, i] for i in range(q)]

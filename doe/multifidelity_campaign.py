@@ -48,7 +48,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from doe.campaign import (WorkerPools, _check_where, _nonneg_int, _status_from_store, campaign_folder,
+from doe.campaign import (WorkerPools, check_where, nonneg_int, status_from_store, campaign_folder,
                           execute_pending, open_campaign, prepare_plan)
 from doe.campaign_store import CampaignLock, CampaignStore, recorded_design_runs
 from doe.factors import Factor, check_factors
@@ -288,8 +288,8 @@ def run_multifidelity_campaign(directory: str | os.PathLike, factors: Sequence[F
         As in `doe.campaign.run_campaign`.
     """
     t0 = time.perf_counter()
-    _check_where(workers, dask)
-    seed = _nonneg_int(seed, "seed")
+    check_where(workers, dask)
+    seed = nonneg_int(seed, "seed")
     ev = evaluators if isinstance(evaluators, FidelityEvaluator) else None
     if ev is None:
         if not isinstance(evaluators, Mapping) or set(evaluators) != set(LEVELS):
@@ -440,7 +440,7 @@ def run_multifidelity_campaign(directory: str | os.PathLike, factors: Sequence[F
             finished = stopped in ("tolerance", "budget", "max_runs", "max_high", "information")
             store.set_meta("multifidelity_state", dumps({"stopped": stopped, "finished": finished,
                                                          "steps": step, "n_runs": int(len(frame))}))
-            status = _status_from_store(store, directory)
+            status = status_from_store(store, directory)
             stored = {r["run"]: r for r in store.runs()}
         done = _done_frame(frame, stored, names, response, cost) if stopped != "failed" else frame
         measured = [stored[r]["cpu_s"] for r in frame["run"].astype(int) if stored[r].get("cpu_s") is not None]

@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from doe.evaluation import region_moments
-from doe.factorial import _mixed_levels, check_count, factor_levels
+from doe.factorial import mixed_levels, check_count, factor_levels
 from doe.factors import Factor, check_factors
 from doe.plan import Plan
 from doe.terms import MODELS, model_matrix, model_terms, parse_terms, term_name
@@ -51,7 +51,7 @@ _MAX_GRID = 200_000  # level combinations held as a model matrix (200000 x 36 co
 def candidate_set(factors: Sequence[Factor], n_levels: int = 3) -> pd.DataFrame:
     """Full factorial of the factors' levels: coded numeric values, categorical labels."""
     levels = [factor_levels(f, n_levels) for f in factors]
-    idx = _mixed_levels([len(lv) for lv in levels])
+    idx = mixed_levels([len(lv) for lv in levels])
     return pd.DataFrame({f.name: [lv[i] for i in idx[:, j]] for j, (f, lv) in enumerate(zip(factors, levels))})
 
 

@@ -9,7 +9,7 @@ import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
 
-from analysis.gp import KERNELS, _correlation, _correlation_grad, fit_gaussian_process
+from analysis.gp import KERNELS, correlation, correlation_grad, fit_gaussian_process
 from analysis.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.data import load_table
@@ -44,7 +44,7 @@ def test_correlation_equals_sklearn_kernels(name):
     ls = np.array([0.4, 1.3, 2.2])
     ref = RBF(ls) if name == "rbf" else Matern(ls, nu={"matern52": 2.5, "matern32": 1.5}[name])
     # reference: scikit-learn's kernel classes (independent implementation)
-    np.testing.assert_allclose(_correlation(name, A, B, ls), ref(A, B), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(correlation(name, A, B, ls), ref(A, B), rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("name", KERNELS)
@@ -53,12 +53,12 @@ def test_correlation_gradient_equals_finite_differences(name):
     A, B = rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (6, 2))
     B[0] = A[0]  # r = 0 included: the closed form must be finite (zero) there
     ls = np.array([0.7, 1.9])
-    G = _correlation_grad(name, A, B, ls)
+    G = correlation_grad(name, A, B, ls)
     h = 1e-6
     for k in range(2):
         e = np.zeros(2)
         e[k] = h
-        fd = (_correlation(name, A + e, B, ls) - _correlation(name, A - e, B, ls)) / (2 * h)
+        fd = (correlation(name, A + e, B, ls) - correlation(name, A - e, B, ls)) / (2 * h)
         np.testing.assert_allclose(G[:, :, k], fd, atol=1e-8)
 
 

@@ -17,9 +17,9 @@ from seedcal.jsonio import dumps
 
 
 def _resolved_factors(frame, response, factors, sidecar, where):
-    from analysis.rsm import _factor_names
+    from analysis.rsm import factor_names
     from doe.coding import resolve_coding
-    names, options, _ = _factor_names(frame, response, factors, sidecar, None)
+    names, options, _ = factor_names(frame, response, factors, sidecar, None)
     return list(resolve_coding(frame, names, options=options, sidecar=sidecar, where=where).factors)
 
 
