@@ -219,13 +219,18 @@ def committed_summary(root: Path) -> pd.DataFrame:
     """Per committed set-up: runs, beds that flowed, RMSE/bias/slope against Table 9 (seedcal's
     angle and the steady mean), and with all 17 points the fit's F effect against Equation 2's
     and its predicted R2 (`fit_against_table10`); before that, the F effect from the matched
-    F-edge pairs run so far (`f_effect_from_pairs`, all four pairs: the fit's own)."""
+    F-edge pairs run so far (`f_effect_from_pairs`, all four pairs: the fit's own), against
+    Equation 2's and against Table 9's estimate from the same pairs, for both definitions."""
     rows = []
     for name, runs in committed_runs(root).groupby("set-up", sort=True):
         runs = runs.sort_values("run")
         c, cm = compare(runs)["corrected"], compare(runs, column="angle_mean_deg")["corrected"]
         fit, fit_m = fit_against_table10(runs), fit_against_table10(runs, column="angle_mean_deg")
         f_pairs, n_pairs = f_effect_from_pairs(runs)
+        f_pairs_m, _ = f_effect_from_pairs(runs, "angle_mean_deg")
+        # Table 9's own estimate from the same pairs: with fewer than four pairs the E*F and F*G
+        # terms do not cancel, and this is the like-for-like yardstick
+        f_pairs_t9, _ = f_effect_from_pairs(runs, "table9_deg")
         centre = runs[(runs["E"] == 0.02) & (runs["F"] == 0.4) & (runs["G"] == 0.02)]
         eq2_f = _equation2()["F"]
         rows.append({"set-up": name, "runs": len(runs), "flowed": int((runs["regime"] != "slipping").sum()),
@@ -233,6 +238,9 @@ def committed_summary(root: Path) -> pd.DataFrame:
                      "RMSE (steady mean)": cm["rmse_deg"], "bias (steady mean)": cm["bias_deg"],
                      "F effect / Eq. 2": None if fit is None else fit["F_effect_ratio"],
                      "F pairs": n_pairs, "F effect from pairs / Eq. 2": None if f_pairs is None else f_pairs / eq2_f,
+                     "F effect from pairs / Table 9's pairs": None if f_pairs is None else f_pairs / f_pairs_t9,
+                     "F effect from pairs / Table 9's pairs (steady mean)":
+                         None if f_pairs_m is None else f_pairs_m / f_pairs_t9,
                      "pred. R2": None if fit is None else fit["fit"].get("pred_r2"),
                      "F effect / Eq. 2 (steady mean)": None if fit_m is None else fit_m["F_effect_ratio"],
                      "pred. R2 (steady mean)": None if fit_m is None else fit_m["fit"].get("pred_r2"),

@@ -71,6 +71,11 @@ def test_committed_summary_of_table9_itself_is_a_perfect_fit(tmp_path):
     assert s.loc["exact", "centre SD"] == pytest.approx(float(np.std(centre, ddof=1)))
     assert s.loc["high", "flowed"] == 1 and s.loc["high", "bias"] == pytest.approx(2.0)
     assert s.loc["high", "F effect / Eq. 2"] is None or pd.isna(s.loc["high", "F effect / Eq. 2"])
+    # one pair, both runs 2 deg high: the pair's F effect is Table 9's own over that pair
+    assert s.loc["high", "F pairs"] == 1
+    assert s.loc["high", "F effect from pairs / Table 9's pairs"] == pytest.approx(1.0)
+    assert s.loc["high", "F effect from pairs / Table 9's pairs (steady mean)"] == pytest.approx(1.0)
+    assert s.loc["high", "F effect from pairs / Eq. 2"] == pytest.approx((48.18 - 38.06) / 2 / B._equation2()["F"])
     table = B.committed_table(tmp_path)
     assert table.count("\n") == 2 + 17 + 2 - 1 and "| high | 16 |" in table
 
