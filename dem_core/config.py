@@ -124,3 +124,14 @@ PARALLEL_MIN_SPHERES = 4096
 # spheres, 0.4 best (0.8: 0.95-0.97), the two searches equal within noise.
 SKIN_FACTOR_SPHERES = 0.4
 SKIN_FACTOR_CLUMPS = 0.8
+
+# Fewer steps than this per Hertz contact at the fastest approach seen stops the run
+# (`dem_core.engine`): velocity Verlet on a linear spring is unstable below about 1.6 steps per
+# contact (half a period, omega dt = 2); the Hertz spring stiffens as it loads, so the stop
+# keeps a margin of 2.
+UNSTABLE_STEPS_PER_CONTACT = 3.0
+
+# Geometry drift the wall list tolerates before the engine relists, as a fraction of the skin:
+# wall points by this times the skin [m], unit normals by 1e-12 (a surface point within 1e6
+# skins of the wall's point moves by less than this again).
+WALL_LIST_TOLERANCE = 1e-6

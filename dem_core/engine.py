@@ -24,11 +24,11 @@ Each step is one parallel loop (two with crossing pairs between threads): `_forc
 the threads' runs of bodies sums each run's pairs and then finishes its bodies, each ending with
 the kick of 4 and then starting the next step there, body by body (1-2, the sphere positions,
 the periodic wrap and the skin check: `dem_core.rigid_body._move_body`); only the first step of a
-chunk runs 1-2 in a loop of its own (`_kick_drift_place`). The walls move between two steps'
+chunk runs 1-2 in a loop of its own (`dem_core.step._kick_drift_place`). The walls move between two steps'
 loops: no body's kinematics depends on them. (Every parallel region is a thread wake-up and a
 barrier: measured before the first fusion, the four separate integration regions cost more with
 2 threads than with 1.) The steps
-run inside one jitted chunk function (`_advance`) that returns early when some sphere has moved
+run inside one jitted chunk function (`dem_core.step._advance`) that returns early when some sphere has moved
 more than half the neighbour skin since the last neighbour-list build; the Python loop then
 rebuilds the list, carries the tangential histories over by merging the sorted pair keys, and
 continues. Each rebuild also lists the sphere-wall pairs that can touch before the next one
@@ -82,19 +82,21 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import jit, prange
 
 from dem_core import walls as W
 import numba
 
-from dem_core.config import (JIT, PARALLEL_JIT, PARALLEL_MIN_SPHERES, SKIN_FACTOR_CLUMPS,
-                             SKIN_FACTOR_SPHERES, TIME_STEP_SAFETY)
+from dem_core.config import (PARALLEL_MIN_SPHERES, SKIN_FACTOR_CLUMPS, SKIN_FACTOR_SPHERES, TIME_STEP_SAFETY,
+                             UNSTABLE_STEPS_PER_CONTACT, WALL_LIST_TOLERANCE)
 from dem_core.contact.hertz_mindlin import TANGENTIAL_LIMIT_ALIASES, TANGENTIAL_LIMITS
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
-from dem_core.forces import CROSS_COLUMNS, _forces, pair_constants
-from dem_core.rigid_body import _move_body, _wrap_bodies
+from dem_core.forces import (CROSS_COLUMNS, _forces, body_arrays, owner_arrays, pair_constants, sphere_arrays,
+                             tables_of, wall_state)
+from dem_core.kernel_args import BodySums, PairList
+from dem_core.rigid_body import _wrap_bodies
+from dem_core.step import _advance
 from dem_core.state import State
 from dem_core.timestep import check_time_step, recommend_time_step
 from seedcal.errors import InputError
@@ -102,10 +104,6 @@ from seedcal.errors import InputError
 __all__ = ["EngineConfig", "Engine", "SimulationError", "TANGENTIAL_LIMITS",
            "UNSTABLE_STEPS_PER_CONTACT"]
 
-# Fewer steps than this per Hertz contact at the fastest approach seen stops the run: velocity
-# Verlet on a linear spring is unstable below about 1.6 steps per contact (half a period,
-# omega dt = 2); the Hertz spring stiffens as it loads, so the stop keeps a margin of 2.
-UNSTABLE_STEPS_PER_CONTACT = 3.0
 
 
 class SimulationError(InputError):
@@ -220,79 +218,6 @@ class EngineConfig:
         return asdict(self)
 
 
-@jit(**PARALLEL_JIT)
-def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat, body_angvel,
-                      body_mass, body_inertia, body_force, body_torque, body_first,
-                      sphere_local, sphere_pos, ref_pos):
-    """Steps 1-2 of a step for every body in one parallel loop (`rigid_body._move_body`): kick(h),
-    drift(dt), sphere positions, the periodic wrap (period None: none); returns how many
-    spheres moved more than half_skin from their place at the last neighbour-list build (> 0:
-    rebuild). The first step of each `_advance` call; later steps do this in the force kernel's
-    body loop."""
-    lim = half_skin * half_skin
-    far = 0
-    for b in prange(body_pos.shape[0]):
-        far += _move_body(b, h, dt, period, z0, lim, body_pos, body_vel, body_quat, body_angvel,
-                          body_mass, body_inertia, body_force, body_torque, body_first,
-                          sphere_local, sphere_pos, ref_pos)
-    return far
-
-
-@jit(**JIT)
-def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0,
-             body_pos, body_vel, body_quat, body_angvel, body_mass, body_inertia,
-             body_material, body_first, sphere_body, sphere_local, sphere_pos, sphere_radius,
-             ref_pos, pairs, pair_hist, pair_overlap, pair_const, own_bodies, own_first, cross,
-             cross_first, cross_body_first, cross_body, cross_out,
-             wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-             wall_origin, wall_material, wall_hist, wall_near,
-             e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
-             body_force, body_torque, body_contacts, body_overlap, body_approach):
-    """Up to n_steps Verlet steps; returns (full steps done, midway).
-
-    midway is True when the next step stopped after its drift because a sphere moved more than
-    half the skin since the last build: the caller rebuilds the list, computes the forces and
-    finishes that step with the second kick (`Engine._finish_step`), so no force is ever computed
-    with a stale list. body_force/body_torque hold the forces of the current positions on entry
-    and, unless midway, on exit.
-    """
-    h = 0.5 * dt
-    if n_steps == 0:
-        return 0, False
-    # the walls do not touch the bodies' kinematics: moved first, same result as after
-    if moving_walls:
-        W._advance_walls(wall_point, wall_normal, wall_velocity, wall_omega, wall_origin, dt)
-    far = _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_quat,
-                            body_angvel, body_mass, body_inertia, body_force, body_torque,
-                            body_first, sphere_local, sphere_pos, ref_pos)
-    if far > 0:
-        return 0, True
-    lim = half_skin * half_skin
-    for step in range(n_steps):
-        # forces at the new positions, then the second kick in the same body loop and, unless
-        # this is the last step, the next step's first kick and drift there too (same bits as
-        # a separate loop: each body's arithmetic is unchanged, and the walls, moved after,
-        # touch no body's kinematics)
-        last = step == n_steps - 1
-        move_dt = 0.0 if last else dt
-        far = _forces(dt, h, gx, gy, gz, period, body_pos, body_vel, body_angvel, body_quat, body_mass,
-                      body_inertia, body_material, body_first, sphere_body, sphere_pos, sphere_radius,
-                      pairs, pair_hist, pair_overlap, pair_const, own_bodies, own_first, cross,
-                      cross_first, cross_body_first, cross_body, cross_out,
-                      wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-                      wall_origin, wall_material, wall_hist, wall_near,
-                      e_eff, g_eff, beta, mu_s, mu_r, clip_attractive, limit_mode, rolling_model,
-                      body_force, body_torque, body_contacts, body_overlap, body_approach,
-                      move_dt, z0, lim, sphere_local, ref_pos)
-        if last:
-            break
-        if moving_walls:
-            W._advance_walls(wall_point, wall_normal, wall_velocity, wall_omega, wall_origin, dt)
-        if far > 0:
-            return step + 1, True
-    return n_steps, False
-
-
 class Engine:
     """A DEM system that advances in time: state + interactions + walls + `EngineConfig`.
 
@@ -365,9 +290,7 @@ class Engine:
         self.pairs = np.zeros((0, 2), dtype=np.int32)
         self.pair_history = np.zeros((0, 3))
         self._moving_walls = bool(np.any(self.walls.velocity != 0) or np.any(self.walls.omega != 0))
-        # geometry drift the wall list tolerates before run() relists: points by this [m], unit
-        # normals by 1e-12 (a surface point within 1e6 skins of the wall's point: < this again)
-        self._wall_tol = 1e-6 * self.skin_m
+        self._wall_tol = WALL_LIST_TOLERANCE * self.skin_m
         self._limit_mode = TANGENTIAL_LIMITS[self.config.tangential_limit]
         self._rolling = ROLLING_MODELS[self.config.rolling_model]
         self._rebuild()
@@ -513,34 +436,21 @@ class Engine:
         return self.pair_owners
 
     def _args(self):
-        st, w, it = self.state, self.walls, self.interactions
-        owners = self._owners()
-        return (st.body_pos, st.body_vel, st.body_quat, st.body_angvel, st.body_mass,
-                st.body_inertia, st.body_material, st.body_first, st.sphere_body,
-                st.sphere_local, st.sphere_pos, st.sphere_radius, self.ref_pos,
-                self.pairs, self.pair_history, self.pair_overlap, self.pair_const, *owners.arrays(),
-                self.cross_out, w.kind, w.point, w.normal, w.radius,
-                w.velocity, w.omega, w.origin, w.material, self.wall_history, self.wall_near,
-                it.E_eff, it.G_eff, it.beta, it.static_friction,
-                it.rolling_friction, bool(self.config.clip_attractive), self._limit_mode,
-                self._rolling, self.force, self.torque, self.contacts, self.overlap,
-                self.approach)
+        """The kernels' array groups (`dem_core.kernel_args`) and law switches, in `_forces`'
+        order from ``bodies`` to ``sums``."""
+        st, it = self.state, self.interactions
+        owners = self._owners()   # before self.cross_out is read: it may size that buffer
+        return (body_arrays(st), sphere_arrays(st, self.ref_pos),
+                PairList(pairs=self.pairs, hist=self.pair_history, overlap=self.pair_overlap, const=self.pair_const),
+                owner_arrays(owners, self.cross_out), wall_state(self.walls, self.wall_history, self.wall_near),
+                tables_of(it), bool(self.config.clip_attractive), self._limit_mode, self._rolling,
+                BodySums(force=self.force, torque=self.torque, contacts=self.contacts, overlap=self.overlap,
+                         approach=self.approach))
 
     def _compute_forces(self, kick_h=0.0):
         """Forces at the current positions; then a kick by kick_h when it is > 0."""
-        st, w, it = self.state, self.walls, self.interactions
         g = self.gravity
-        owners = self._owners()   # before self.cross_out is read: it may size that buffer
-        _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod,
-                st.body_pos, st.body_vel, st.body_angvel, st.body_quat, st.body_mass,
-                st.body_inertia, st.body_material, st.body_first, st.sphere_body, st.sphere_pos,
-                st.sphere_radius, self.pairs, self.pair_history, self.pair_overlap, self.pair_const,
-                *owners.arrays(), self.cross_out, w.kind, w.point,
-                w.normal, w.radius, w.velocity, w.omega, w.origin, w.material, self.wall_history,
-                self.wall_near, it.E_eff, it.G_eff, it.beta,
-                it.static_friction, it.rolling_friction, bool(self.config.clip_attractive),
-                self._limit_mode, self._rolling, self.force, self.torque, self.contacts,
-                self.overlap, self.approach, 0.0, 0.0, 0.0, st.sphere_local, self.ref_pos)
+        _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod, *self._args(), 0.0, 0.0, 0.0)
 
     # ---- checks
     def _check(self, initial=False):

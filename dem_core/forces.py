@@ -67,6 +67,7 @@ from dem_core.config import JIT, MIN_NORMAL_LENGTH, PARALLEL_JIT
 from dem_core.contact.hertz_mindlin import LIMIT_COULOMB_CAPPED, hertz_mindlin
 from dem_core.contact.rolling import (ROLLING_CDT, ROLLING_EDEM_RVD, cdt_torque,
                                       edem_rvd_torque, edem_standard_torque)
+from dem_core.kernel_args import Bodies, BodySums, Owners, PairList, Spheres, Tables, WallState
 from dem_core.rigid_body import _kick_body, _move_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
@@ -211,22 +212,27 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
 
 
 @jit(**PARALLEL_JIT)
-def _forces(dt, kick_h, gx, gy, gz, period,
-            body_pos, body_vel, body_angvel, body_quat, body_mass, body_inertia,
-            body_material, body_first,
-            sphere_body, sphere_pos, sphere_radius,
-            pairs, pair_hist, pair_overlap, pair_const, own_bodies, own_first, cross, cross_first,
-            cross_body_first, cross_body, cross_out,
-            wall_kind, wall_point, wall_normal, wall_radius, wall_velocity, wall_omega,
-            wall_origin, wall_material, wall_hist, wall_near,
-            e_eff, g_eff, beta, mu_s, mu_r,
-            clip_attractive, limit_mode, rolling_model,
-            body_force, body_torque, body_contacts, body_overlap, body_approach,
-            move_dt, z0, lim, sphere_local, ref_pos):
-    """Steps 1-2 of the module docstring; with ``kick_h > 0`` and ``move_dt > 0`` each body then
-    also starts the next step in the same loop (`rigid_body._move_body`: kick by kick_h, drift
-    by move_dt, its spheres placed and wrapped into the period about z0), and the call returns
-    how many spheres lie farther than sqrt(lim) from ``ref_pos`` (> 0: rebuild); else 0."""
+def _forces(dt, kick_h, gx, gy, gz, period, bodies, spheres, pair_list, owners, walls, tables,
+            clip_attractive, limit_mode, rolling_model, sums, move_dt, z0, lim):
+    """Steps 1-2 of the module docstring over the array groups of `dem_core.kernel_args`
+    (`sums` receives each body's force, torque, contacts, overlap, approach); with
+    ``kick_h > 0`` and ``move_dt > 0`` each body then also starts the next step in the same
+    loop (`rigid_body._move_body`: kick by kick_h, drift by move_dt, its spheres placed and
+    wrapped into the period about z0), and the call returns how many spheres lie farther than
+    sqrt(lim) from ``spheres.ref_pos`` (> 0: rebuild); else 0."""
+    body_pos, body_vel, body_angvel, body_quat = bodies.pos, bodies.vel, bodies.angvel, bodies.quat
+    body_mass, body_inertia, body_material, body_first = bodies.mass, bodies.inertia, bodies.material, bodies.first
+    sphere_body, sphere_local, sphere_pos = spheres.body, spheres.local, spheres.pos
+    sphere_radius, ref_pos = spheres.radius, spheres.ref_pos
+    pairs, pair_hist, pair_overlap, pair_const = pair_list.pairs, pair_list.hist, pair_list.overlap, pair_list.const
+    own_bodies, own_first, cross, cross_first = owners.bodies, owners.first, owners.cross, owners.cross_first
+    cross_body_first, cross_body, cross_out = owners.cross_body_first, owners.cross_body, owners.cross_out
+    wall_kind, wall_point, wall_normal, wall_radius = walls.kind, walls.point, walls.normal, walls.radius
+    wall_velocity, wall_omega, wall_origin = walls.velocity, walls.omega, walls.origin
+    wall_material, wall_hist, wall_near = walls.material, walls.hist, walls.near
+    e_eff, g_eff, beta, mu_s, mu_r = tables.e_eff, tables.g_eff, tables.beta, tables.mu_s, tables.mu_r
+    body_force, body_torque, body_contacts = sums.force, sums.torque, sums.contacts
+    body_overlap, body_approach = sums.overlap, sums.approach
     far = 0
     nw = wall_kind.shape[0]
     # ---- 1a. crossing pairs (sphere j in a later owner's body): computed first, results kept
@@ -460,16 +466,41 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     pair_const = pair_constants(pairs, state.sphere_body, state.sphere_radius, state.body_mass)
     cross_out = np.zeros((pair_index.cross.shape[0], CROSS_COLUMNS))
     g = np.asarray(gravity, dtype=float)
-    _forces(float(dt), 0.0, g[0], g[1], g[2],
-            neighbours.kernel_period(period),
-            state.body_pos, state.body_vel, state.body_angvel, state.body_quat,
-            state.body_mass, state.body_inertia, state.body_material, state.body_first, state.sphere_body, state.sphere_pos,
-            state.sphere_radius, pairs, pair_history, pair_overlap, pair_const, *pair_index.arrays(), cross_out,
-            walls.kind, walls.point, walls.normal, walls.radius, walls.velocity, walls.omega,
-            walls.origin, walls.material, wall_history, np.ones((ns, walls.n), dtype=np.bool_),
-            interactions.E_eff, interactions.G_eff, interactions.beta,
-            interactions.static_friction, interactions.rolling_friction,
+    _forces(float(dt), 0.0, g[0], g[1], g[2], neighbours.kernel_period(period),
+            body_arrays(state), sphere_arrays(state, state.sphere_pos),
+            PairList(pairs=pairs, hist=pair_history, overlap=pair_overlap, const=pair_const),
+            owner_arrays(pair_index, cross_out),
+            wall_state(walls, wall_history, np.ones((ns, walls.n), dtype=np.bool_)), tables_of(interactions),
             bool(clip_attractive), int(limit_mode), int(rolling_model),
-            force, torque, contacts, overlap, np.zeros(nb), 0.0, 0.0, 0.0, state.sphere_local,
-            state.sphere_pos)
+            BodySums(force=force, torque=torque, contacts=contacts, overlap=overlap, approach=np.zeros(nb)),
+            0.0, 0.0, 0.0)
     return force, torque, contacts, pair_overlap
+
+
+# ---- the array groups of `dem_core.kernel_args`, each array named where it is put in
+def body_arrays(state) -> Bodies:
+    return Bodies(pos=state.body_pos, vel=state.body_vel, angvel=state.body_angvel, quat=state.body_quat,
+                  mass=state.body_mass, inertia=state.body_inertia, material=state.body_material,
+                  first=state.body_first)
+
+
+def sphere_arrays(state, ref_pos) -> Spheres:
+    return Spheres(body=state.sphere_body, local=state.sphere_local, pos=state.sphere_pos,
+                   radius=state.sphere_radius, ref_pos=ref_pos)
+
+
+def owner_arrays(pair_index, cross_out) -> Owners:
+    return Owners(bodies=pair_index.bodies, first=pair_index.first, cross=pair_index.cross,
+                  cross_first=pair_index.cross_first, cross_body_first=pair_index.cross_body_first,
+                  cross_body=pair_index.cross_body, cross_out=cross_out)
+
+
+def wall_state(walls, history, near) -> WallState:
+    return WallState(kind=walls.kind, point=walls.point, normal=walls.normal, radius=walls.radius,
+                     velocity=walls.velocity, omega=walls.omega, origin=walls.origin, material=walls.material,
+                     hist=history, near=near)
+
+
+def tables_of(interactions) -> Tables:
+    return Tables(e_eff=interactions.E_eff, g_eff=interactions.G_eff, beta=interactions.beta,
+                  mu_s=interactions.static_friction, mu_r=interactions.rolling_friction)

@@ -49,7 +49,7 @@ Kernels (njit, callable from other njit code; arrays as in `dem_core.state`):
   helpers: R v and R^T v).
 - ``_kick_body``, ``_drift_body``, ``_place_spheres``, ``_wrap_body``: the per-body parts of
   the four kernels above (inline), so that the engine runs kick, drift, sphere positions and
-  wrap of a body in one parallel loop (`dem_core.engine._kick_drift_place`) with the same
+  wrap of a body in one parallel loop (`dem_core.step._kick_drift_place`) with the same
   arithmetic, bit for bit, as the separate kernels.
 - ``_kick_serial``, ``_drift_serial``, ``_sphere_positions_serial``: the same kernels compiled
   without ``parallel`` (same arguments, same results bit for bit), for loops of many steps

@@ -473,7 +473,7 @@ def test_fused_first_half_step_matches_the_separate_kernels_bit_for_bit():
     # loop (kick, drift, positions, wrap, skin check) against the kernels one after the other
     from dem_core import neighbours
     from dem_core import rigid_body as rb
-    from dem_core.engine import _kick_drift_place
+    from dem_core.step import _kick_drift_place
     from dem_core.mass_properties import rigid_template
     r, L = 1e-3, 0.02
     tpl = rigid_template(np.array([[-0.6 * r, 0, 0], [0.6 * r, 0, 0]]), np.array([r, 0.7 * r]),

@@ -240,7 +240,7 @@ def test_single_sphere_step_skips_its_orientation_and_keeps_the_motion():
     # A single sphere at its body's centre: the engine's step (`_move_body`) neither turns its
     # quaternion nor rotates w into a body frame (its kick is I w + h T in the world frame);
     # the general kernels (which still turn it) give the same motion to round-off.
-    from dem_core.engine import _kick_drift_place
+    from dem_core.step import _kick_drift_place
     rng = np.random.default_rng(5)
     tpl = RigidTemplate.sphere(2e-3, 489.0)
     q = _random_quats(rng, 3)
