@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dem_core.export import (calibration_overrides, cylinder_stl, disc_stl, export, export_case,
+from dem_core.export import (cylinder_stl, disc_stl, export, export_case,
                              write_liggghts)
 from dem_core.presets import load_config
 from seedcal import data
@@ -116,20 +116,21 @@ def test_csv_export_round_trips(tmp_path):
 
 
 def test_calibration_is_applied(tmp_path):
+    from analysis.calibration_files import chosen_settings
     from analysis.study import study_parameters
     cal = {"chosen": {"E": 0.0131, "F": 0.3016, "G": 0.01},
            "parameters": [p.to_dict() for p in study_parameters()], "constants": {}}
-    over = calibration_overrides(cal)
+    over = chosen_settings(cal)
     # the study's E, F, G (data/single_factor_levels.toml): seed-304 rolling, seed-seed static, seed-seed rolling
     assert over == {"pairs.seed-304.rolling_friction": 0.0131, "pairs.seed-seed.static_friction": 0.3016,
                     "pairs.seed-seed.rolling_friction": 0.01}
-    res = export("smoke", "csv", tmp_path, calibration=cal)
+    res = export("smoke", "csv", tmp_path, calibration=over)
     pairs = _read(tmp_path / "pairs.csv").set_index("pair")
     assert pairs.loc["seed-304", "rolling_friction"] == 0.0131
     assert pairs.loc["seed-seed", "static_friction"] == 0.3016
     assert res.to_dict()["calibration"] == over
     with pytest.raises(InputError, match="chosen"):
-        calibration_overrides({"parameters": []})
+        chosen_settings({"parameters": []})
 
 
 def test_too_short_periodic_slice_is_refused(tmp_path):

@@ -67,10 +67,11 @@ def run(args) -> int:
     if args.seed is not None and args.seed < 0:
         raise InputError(f"--seed: must be >= 0, got {args.seed}")
     output_folder(args.out)
-    calibration = None
+    calibration, settings, warning = None, None, None
     if args.calibration:
-        from analysis.calibration_files import load_calibration
+        from analysis.calibration_files import chosen_settings, load_calibration, unreachable_warning
         calibration = load_calibration(args.calibration)
+        settings, warning = chosen_settings(calibration), unreachable_warning(calibration)
     preset, why = _preset(args, calibration)
     cfg = load_config(preset, config_file=args.config, sets=args.sets, seed=args.seed)
     if cfg.preset is None and preset is None:
@@ -81,7 +82,7 @@ def run(args) -> int:
     if args.segments is not None and args.segments < 3:
         raise InputError(f"--segments: the drum's cylinder needs at least 3 facets, got {args.segments}")
     with no_empty_folder_left(args.out):
-        res = export(cfg, args.to, args.out, calibration=calibration, **options)
+        res = export(cfg, args.to, args.out, calibration=settings, calibration_warning=warning, **options)
     if res.case.calibration_warning:   # also in the deck's header and the notes
         sys.stderr.write(f"seedcal export: {res.case.calibration_warning}\n")
     out = res.to_dict()

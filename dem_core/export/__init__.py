@@ -1,6 +1,6 @@
 """Export a drum case (and so a calibrated parameter set) for other codes: CSV, LIGGGHTS, Yade.
 
-``export_case(config, calibration=None) -> DrumCase`` resolves what a `seedcal simulate` run of
+``export_case(config, calibration=None, calibration_warning=None) -> DrumCase`` resolves what a `seedcal simulate` run of
 `config` would use: the drum (`dem_core.drum.Drum`), the materials and contact pairs
 (`dem_core.materials.InteractionTable`, calibrated values applied), the clump templates
 (`dem_core.filling.particle_templates`, drawn from the same seed as the simulation, so the same
@@ -67,8 +67,6 @@ from dem_core.export.case import (
     FORMATS,
     DrumCase,
     ExportResult,
-    calibration_overrides,
-    calibration_warning,
     export_case,
 )
 from dem_core.export.files import write_csv
@@ -84,16 +82,17 @@ from dem_core.export.stl import cylinder_stl, disc_stl
 from dem_core.export.yade import write_yade
 from seedcal.errors import InputError
 
-__all__ = ["DrumCase", "ExportResult", "export_case", "calibration_overrides", "calibration_warning", "write_csv",
+__all__ = ["DrumCase", "ExportResult", "export_case", "write_csv",
            "write_liggghts", "liggghts_deck", "export", "cylinder_stl", "disc_stl", "contact_model",
            "material_commands", "multisphere_template", "sphere_file", "write_yade", "FORMATS"]
 
 
-def export(config=None, to="liggghts", out_dir=".", *, calibration=None, **options) -> ExportResult:
+def export(config=None, to="liggghts", out_dir=".", *, calibration=None, calibration_warning=None,
+           **options) -> ExportResult:
     """`export_case` + the writer of `to` (liggghts, csv or yade)."""
     if to not in FORMATS:
         raise InputError(f"--to {to!r}: not one of {', '.join(FORMATS)}")
-    case = export_case(config, calibration=calibration)
+    case = export_case(config, calibration=calibration, calibration_warning=calibration_warning)
     if to == "csv":
         if options:
             raise InputError(f"csv export takes no options ({', '.join(options)})")

@@ -2,7 +2,6 @@
 values applied. Part of `dem_core.export` (its docstring describes the formats)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -145,57 +144,6 @@ class ExportResult(SummaryMixin):
         return "<pre>" + html.escape(self.summary()) + "</pre>"
 
 
-# resolving the case
-def calibration_overrides(calibration: Mapping) -> dict:
-    """The configuration keys a ``calibration.json`` (`analysis.calibrate`) chose: {key: value}.
-
-    ``chosen`` holds the validated parameters by symbol (E, F, G); ``parameters`` maps each
-    symbol to its configuration key (``pairs.seed-304.rolling_friction``); ``constants`` held
-    in every run are taken where they are configuration keys (dotted names).
-    """
-    if not isinstance(calibration, Mapping):
-        raise InputError("calibration: expected the dict of a calibration.json")
-    chosen = calibration.get("chosen")
-    params = calibration.get("parameters")
-    if not isinstance(chosen, Mapping) or not chosen or not isinstance(params, list):
-        raise InputError("calibration: no 'chosen' parameters and 'parameters' list (not a finished "
-                         "seedcal calibrate result)")
-    keys = {}
-    for p in params:
-        if not isinstance(p, Mapping) or "name" not in p:
-            raise InputError(f"calibration: parameter entry {p!r} has no name")
-        keys[p["name"]] = p.get("key") or p["name"]
-    out = {}
-    for name, value in chosen.items():
-        key = keys.get(name, name)
-        if "." not in str(key):
-            raise InputError(f"calibration: chosen parameter {name!r} has no configuration key")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise InputError(f"calibration: chosen {name} = {value!r} is not a finite number")
-        out[str(key)] = float(value)
-    for name, value in (calibration.get("constants") or {}).items():
-        if "." in str(name) and isinstance(value, (int, float)) and not isinstance(value, bool):
-            out[str(name)] = float(value)
-    return out
-
-
-def calibration_warning(calibration: Mapping) -> str | None:
-    """The warning of a calibration whose target was out of reach (``inversion.reachable``
-    false: `seedcal calibrate --if-unreachable closest` validated the closest achievable point),
-    None for a calibration that reached its target."""
-    inv = calibration.get("inversion") if isinstance(calibration, Mapping) else None
-    if not isinstance(inv, Mapping) or inv.get("reachable") is not False:
-        return None
-    target = (calibration.get("target") or {}).get("value", inv.get("target"))
-    span = ""
-    rng = inv.get("response_range")
-    if isinstance(rng, Mapping) and rng:
-        lo, hi = next(iter(rng.values()))
-        span = f" (its fitted surface spans {lo:.4g}..{hi:.4g})"
-    return (f"WARNING: the calibration did not reach its target {target:g}{span}: these parameters are "
-            f"the closest achievable point, not calibrated values")
-
-
 def _steps(cfg, dt) -> dict:
     """Step counts of the phases, as `dem_core.simulate.simulate_drum` rounds them."""
     from dem_core.simulate import phase_steps
@@ -219,27 +167,33 @@ def _engine_time_step(cfg, table, walls, particles, material_id) -> float:
     return S._build_engine(state, table, walls, S._engine_config(cfg)).dt_s
 
 
-def export_case(config=None, *, calibration: Mapping | None = None) -> DrumCase:
+def export_case(config=None, *, calibration: Mapping | None = None, calibration_warning: str | None = None
+                ) -> DrumCase:
     """Resolve the drum case of `config` (module docstring).
 
     Parameters
     ----------
     config : SimulationConfig, preset name or None (smoke)
-    calibration : dict of a ``calibration.json`` (optional): its chosen parameters override
-        the configuration's (`calibration_overrides`).
+    calibration : {configuration key: value}, optional
+        A calibration's chosen settings (`analysis.calibration_files.chosen_settings` of a
+        ``calibration.json``); they override the configuration's.
+    calibration_warning : str, optional
+        Said in the case's notes and every written file's header: the calibration did not
+        reach its target (`analysis.calibration_files.unreachable_warning`).
     """
     from dem_core import presets
     from dem_core import simulate as S
 
     cfg = S._config(config)
-    applied, warning = {}, None
+    applied, warning = {}, calibration_warning
     if calibration is not None:
-        applied = calibration_overrides(calibration)
-        warning = calibration_warning(calibration)
+        if not isinstance(calibration, Mapping):
+            raise InputError("calibration: expected {configuration key: value}")
         values, sources = dict(cfg.values), dict(cfg.sources)
-        for key, v in applied.items():
+        for key, v in calibration.items():
             values[key] = presets._check_value(key, v, presets._key_spec(key, "calibration"), "calibration")
             sources[key] = "calibration"
+            applied[str(key)] = float(values[key])
         cfg = presets.SimulationConfig(preset=cfg.preset, values=values, sources=sources)
     drum, filling = cfg.drum(), cfg.filling()
     notes = [warning] if warning else []
