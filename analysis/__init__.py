@@ -9,17 +9,19 @@ loaded on first use, so that ``import analysis`` (and the command line) stay fas
     print(fit.summary())                        # ANOVA, fit statistics, equations
     res = invert(fit, 38.6, fixed={"G": 0.01})  # settings that give the target
 
-Fit: `fit_response_surface` (`ResponseSurfaceFit`), `backward_elimination`,
-`forward_selection`, `stepwise_selection`, `select_by_criterion`. Checks: `box_cox`,
-`canonical_analysis`, `ridge_analysis`, `cross_validate`. Use: `ResponseSurfaceFit.predict`,
-`invert`, `Goal` and `optimize` (desirability), `fit_gaussian_process`. Workflow:
-`load_calibration`, `study_parameters`, `study_target`, `study_evaluator`,
-`write_calibration_report`. docs/api-quickstart.md shows them in use.
+Fit: `fit_response_surface` (`ResponseSurfaceFit`), `fit_summary`, `backward_elimination`,
+`forward_selection`, `stepwise_selection`, `select_by_criterion`. Checks: `diagnostics`,
+`box_cox`, `canonical_analysis`, `ridge_analysis`, `cross_validate`. Use:
+`ResponseSurfaceFit.predict`, `invert`, `Goal` and `optimize` (desirability),
+`fit_gaussian_process`. Workflow: `calibrate`, `reload`, `load_calibration`,
+`study_parameters`, `study_target`, `study_evaluator`, `write_calibration_report`. docs/api-quickstart.md shows them in use.
 
-Four functions share their module's name and are imported from it, not from here (the
-package attribute is the module): ``from analysis.fit_summary import fit_summary``,
-``from analysis.diagnostics import diagnostics``, ``from analysis.audit import audit``,
-``from analysis.calibrate import calibrate``.
+The statistics are in `analysis.stats`, the evaluators in `analysis.evaluators`, the
+calibration workflow and its stages in `analysis.calibration`, the reports in
+`analysis.report`, the photo and video measurement in `analysis.measure`; everything the study
+did in `analysis.study`, `audit` and `reproduce`. One function shares its module's name and is
+imported from it, not from here (the package attribute is the module):
+``from analysis.audit import audit``.
 """
 from __future__ import annotations
 
@@ -27,24 +29,26 @@ from seedcal.lazy import lazy_exports
 
 # public name -> module that defines it
 _PUBLIC = {
-    "fit_response_surface": "analysis.rsm", "ResponseSurfaceFit": "analysis.rsm",
-    "FitSummary": "analysis.fit_summary",
-    "backward_elimination": "analysis.reduction", "forward_selection": "analysis.reduction",
-    "stepwise_selection": "analysis.reduction", "select_by_criterion": "analysis.reduction",
-    "ReductionResult": "analysis.reduction",
-    "Diagnostics": "analysis.diagnostics",
-    "box_cox": "analysis.diagnostics", "BoxCox": "analysis.diagnostics",
-    "canonical_analysis": "analysis.canonical", "ridge_analysis": "analysis.canonical",
-    "cross_validate": "analysis.cross_validation", "choose_surrogate": "analysis.cross_validation",
-    "invert": "analysis.inversion", "InversionResult": "analysis.inversion",
-    "Goal": "analysis.desirability", "optimize": "analysis.desirability",
-    "OptimizationResult": "analysis.desirability", "maximize_desirability": "analysis.desirability",
-    "fit_gaussian_process": "analysis.gp",
-    "load_calibration": "analysis.calibration_files",
-    "CalibrationResult": "analysis.calibrate", "FreeParameter": "analysis.parameters",
+    "fit_response_surface": "analysis.stats.rsm", "ResponseSurfaceFit": "analysis.stats.rsm",
+    "FitSummary": "analysis.stats.fit_summary",
+    "backward_elimination": "analysis.stats.reduction", "forward_selection": "analysis.stats.reduction",
+    "stepwise_selection": "analysis.stats.reduction", "select_by_criterion": "analysis.stats.reduction",
+    "ReductionResult": "analysis.stats.reduction",
+    "Diagnostics": "analysis.stats.diagnostics",
+    "box_cox": "analysis.stats.diagnostics", "BoxCox": "analysis.stats.diagnostics",
+    "canonical_analysis": "analysis.stats.canonical", "ridge_analysis": "analysis.stats.canonical",
+    "cross_validate": "analysis.stats.cross_validation", "choose_surrogate": "analysis.stats.cross_validation",
+    "invert": "analysis.stats.inversion", "InversionResult": "analysis.stats.inversion",
+    "Goal": "analysis.stats.desirability", "optimize": "analysis.stats.desirability",
+    "OptimizationResult": "analysis.stats.desirability", "maximize_desirability": "analysis.stats.desirability",
+    "fit_gaussian_process": "analysis.stats.gp",
+    "load_calibration": "analysis.calibration.files",
+    "CalibrationResult": "analysis.calibration.workflow", "FreeParameter": "analysis.parameters",
     "study_parameters": "analysis.study", "study_target": "analysis.study",
     "study_evaluator": "analysis.study",
-    "write_calibration_report": "analysis.report",
+    "write_calibration_report": "analysis.report.writer",
+    "calibrate": "analysis.calibration.workflow", "reload": "analysis.calibration.workflow",
+    "fit_summary": "analysis.stats.fit_summary", "diagnostics": "analysis.stats.diagnostics",
 }
 
 __all__ = sorted(_PUBLIC)

@@ -42,8 +42,8 @@ from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
-from analysis.anova import anova_table
-from analysis.rsm import fit_response_surface
+from analysis.stats.anova import anova_table
+from analysis.stats.rsm import fit_response_surface
 
 __all__ = ["audit", "AuditResult", "Printed", "parse_printed", "internal_checks"]
 
@@ -485,7 +485,7 @@ def audit(data: pd.DataFrame, response: str, published: Mapping, factors=None, m
         Published figures in the shape of `seedcal fit --json` (any subset of ``anova`` rows,
         ``fit``, ``coefficients``); values as numbers or strings (strings keep trailing zeros).
     factors, model, block, sidecar, ss_type, where
-        As `analysis.rsm.fit_response_surface`.
+        As `analysis.stats.rsm.fit_response_surface`.
     run_column : str
         Column holding the run labels named by corrections (row numbers from 1 without it).
     max_corrections : int

@@ -92,7 +92,7 @@ def resolve_names(parameters, evaluator, fixed, constants, require_all: bool = T
     ``key``): its symbol if the evaluator takes that, else its key; checks nothing is left out
     (with `require_all` False, parameters the evaluator lists but is not given keep its own
     values: the DEM's preset). Also `seedcal run --design adaptive`'s mapping
-    (`analysis.calibrate_adaptive.evaluator_columns`)."""
+    (`analysis.calibration.adaptive.evaluator_columns`)."""
     wanted = evaluator_parameters(evaluator)
     spec = getattr(evaluator, "spec", type(evaluator).__name__)
     column = {}

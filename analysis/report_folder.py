@@ -1,14 +1,14 @@
 """``seedcal report DIR``: the report of a saved folder, rendered without evaluating anything:
-a calibration folder (`analysis.calibrate.reload`) or a ``seedcal reproduce --out`` folder."""
+a calibration folder (`analysis.calibration.workflow.reload`) or a ``seedcal reproduce --out`` folder."""
 from __future__ import annotations
 
 import json
 import os
 from pathlib import Path
 
-from analysis.calibrate import reload
-from analysis.calibration_files import CONFIG_NAME
-from analysis.report import write_calibration_report, write_reproduce_report
+from analysis.calibration.workflow import reload
+from analysis.calibration.files import CONFIG_NAME
+from analysis.report.writer import write_calibration_report, write_reproduce_report
 from analysis.reproduce import reproduce
 from seedcal.errors import InputError
 

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.audit import audit, internal_checks, published_from_tables
-from analysis.inversion import PolynomialSurface, invert
+from analysis.stats.inversion import PolynomialSurface, invert
 from doe.factors import Factor
 from doe.terms import is_hierarchical, parse_term
 from seedcal import data as sdata
@@ -36,7 +36,7 @@ from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 
 __all__ = ["reproduce", "StudyReproduction", "study_factors", "published_table10", "published_table3"]
 

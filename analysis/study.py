@@ -16,11 +16,11 @@ import math
 import numpy as np
 import pandas as pd
 
-from analysis.evaluator_spec import noise_option
+from analysis.evaluators.spec import noise_option
 from analysis.parameters import FreeParameter
 from analysis.reproduce import study_factors
-from analysis.rsm import fit_response_surface
-from analysis.surface import SurfaceEvaluator
+from analysis.stats.rsm import fit_response_surface
+from analysis.stats.surface import SurfaceEvaluator
 from seedcal import data as sdata
 from seedcal.errors import InputError
 
@@ -105,7 +105,7 @@ def study_evaluator(noise: bool | float = True):
 
 
 def make_study_evaluator(arg: str, options: dict):
-    """Factory for ``make_evaluator("study[,noise=SD]")`` (`analysis.evaluators`)."""
+    """Factory for ``make_evaluator("study[,noise=SD]")`` (`analysis.evaluators.registry`)."""
     if arg:
         raise InputError(f"--evaluator study:{arg}: the study evaluator takes no argument (study[,noise=SD])")
     options = dict(options)

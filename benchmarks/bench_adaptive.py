@@ -61,8 +61,8 @@ def main(argv=None):
     ap.add_argument("--case", choices=sorted(CASES), default="ridge")
     args = ap.parse_args(argv)
 
-    from analysis.gp import gp_surrogate
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.gp import gp_surrogate
+    from analysis.stats.rsm import fit_response_surface
     from doe.adaptive import adaptive_design
     from doe.box_behnken import box_behnken
     from doe.factors import Factor

@@ -36,7 +36,7 @@ sys.path.insert(1, str(ROOT))
 
 from machine_info import describe  # noqa: E402
 
-from analysis.evaluators import make_evaluator  # noqa: E402
+from analysis.evaluators.registry import make_evaluator  # noqa: E402
 from doe.campaign import campaign_results, run_campaign  # noqa: E402
 
 KEYS = ("pairs.seed-304.rolling_friction", "pairs.seed-seed.static_friction", "pairs.seed-seed.rolling_friction")
@@ -94,9 +94,9 @@ def main(argv=None):
     import distributed
 
     if args.sleep:   # Table 9's quadratic as a surface evaluator that sleeps per run
-        from analysis.surface import SurfaceEvaluator
+        from analysis.stats.surface import SurfaceEvaluator
         from analysis.reproduce import study_factors
-        from analysis.rsm import fit_response_surface
+        from analysis.stats.rsm import fit_response_surface
         from seedcal import data
         fit = fit_response_surface(data.load_table("table9_bbd_angles"), "angle_deg", study_factors(),
                                    model="quadratic")

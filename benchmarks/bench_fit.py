@@ -32,7 +32,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200)
     args = ap.parse_args(argv)
 
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
     from doe.factors import Factor
     from seedcal.data import load_table
 

@@ -32,8 +32,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
 
-    from analysis.inversion import invert
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.inversion import invert
+    from analysis.stats.rsm import fit_response_surface
     from doe.factors import Factor
     from seedcal.data import load_table
 

@@ -3,7 +3,7 @@
 Issue 31's goal: the high-fidelity answer within its own uncertainty, with at most 5 high runs,
 in at most a quarter of the plain design's CPU time.
 
-Case: the synthetic drum law (analysis/synthetic_evaluator.py) as the high fidelity and its
+Case: the synthetic drum law (analysis/evaluators/synthetic.py) as the high fidelity and its
 biased sibling (``fidelity=low``: rho 1.25, 3.3 deg below at the reference values, a bias that
 changes with E and F) as the low; factors E, F, G over the study's screening levels
 (data/single_factor_levels.toml), G fixed at the study's 0.01 for the inversion
@@ -13,7 +13,7 @@ or none (``--noise 0``). Declared costs per run (``--low-cost-s``, ``--high-cost
 smoke 47 s and the low end of reference's 25-51 min, 1500 s.
 
 - plain: the study's 17-run Box-Behnken at the high fidelity over E, F, G, the full quadratic,
-  inverted at G = 0.01 (`analysis.inversion.invert`), 17 high runs;
+  inverted at G = 0.01 (`analysis.stats.inversion.invert`), 17 high runs;
 - multifidelity: `doe.multifidelity_campaign` with G held at 0.01, a budget of a quarter of the
   plain design's CPU (`--share`), at most 5 high runs; the co-kriging inverted at the end.
 
@@ -28,7 +28,7 @@ side of the target. Several seeds (initial plan, noise).
 
 ``--case study``: the study's own surface (the full quadratic fitted to Table 9,
 `analysis.study.study_evaluator`) over Table 8's ranges as the high fidelity, and the same
-invented low law applied to it (`analysis.synthetic_evaluator.BiasedLowFidelity`) as the low.
+invented low law applied to it (`analysis.evaluators.synthetic.BiasedLowFidelity`) as the low.
 
     .venv/bin/python benchmarks/bench_multifidelity.py [--case synthetic|study] [--seeds 5] [--noise study|SD]
                                                        [--json OUT]
@@ -50,11 +50,11 @@ sys.path.insert(1, str(Path(__file__).resolve().parents[1]))
 from machine_info import machine  # noqa: E402
 
 from analysis.study import study_evaluator, study_fixed, study_parameters, study_target# noqa: E402
-from analysis.calibrate_adaptive import RenamedEvaluator  # noqa: E402
-from analysis.inversion import invert  # noqa: E402
-from analysis.multifidelity import multifidelity_surrogate  # noqa: E402
-from analysis.rsm import fit_response_surface  # noqa: E402
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator  # noqa: E402
+from analysis.calibration.adaptive import RenamedEvaluator  # noqa: E402
+from analysis.stats.inversion import invert  # noqa: E402
+from analysis.stats.cokriging import multifidelity_surrogate  # noqa: E402
+from analysis.stats.rsm import fit_response_surface  # noqa: E402
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator  # noqa: E402
 from doe.box_behnken import box_behnken  # noqa: E402
 from doe.campaign import run_seed  # noqa: E402
 from doe.factors import Factor  # noqa: E402
@@ -69,7 +69,7 @@ class Case:
     """The two fidelities of a case, their factors and the noiseless truth of the high one."""
 
     def __init__(self, name, noise):
-        from analysis.synthetic_evaluator import BiasedLowFidelity
+        from analysis.evaluators.synthetic import BiasedLowFidelity
         self.name = name
         params = study_parameters()
         self.fixed = {k: v for k, v in study_fixed().items() if k in {p.name for p in params}}
@@ -140,7 +140,7 @@ def multifidelity(seed, case, noise, cost, budget_s, max_high, workdir, n_low, p
         max_high=max_high, n_low_initial=n_low, seed=seed)
     free = [f.name for f in case.factors if f.name not in case.fixed]
     # the co-kriging over the free factors, in natural units, for the inversion
-    from analysis.multifidelity import fit_multifidelity
+    from analysis.stats.cokriging import fit_multifidelity
     ffac = [f for f in case.factors if f.name in free]
     fit = fit_multifidelity(res.runs[free + ["fidelity", "angle_deg"]], "angle_deg", ffac, seed=seed, **known)
     inv = invert(fit, case.target)

@@ -4,7 +4,7 @@ benchmarks/bench_table9.py, benchmarks/results/table9/<set-up>/run-N/).
 
 For each high run i, leave it out and predict it from the rest; the held-out errors of:
 
-- ``cokriging``: `analysis.multifidelity.fit_multifidelity` on every low run and the other
+- ``cokriging``: `analysis.stats.cokriging.fit_multifidelity` on every low run and the other
   high runs (high = rho * low + beta + delta);
 - ``low_plus_offset``: the low runs' full quadratic at i plus the mean high - low difference of
   the other high runs' points (a preset's measured offset, as `dem_core/preset_offsets.json`
@@ -40,8 +40,8 @@ def _factors():
 
 def held_out_errors(low: pd.DataFrame, high: pd.DataFrame, column: str, n_restarts: int = 2) -> pd.DataFrame:
     """One row per high run: observed, and each method's prediction with that run left out."""
-    from analysis.multifidelity import fit_multifidelity
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.cokriging import fit_multifidelity
+    from analysis.stats.rsm import fit_response_surface
     factors = _factors()
     cols = ["E", "F", "G"]
     quad = fit_response_surface(low[cols + [column]], column, factors=factors, model="quadratic")

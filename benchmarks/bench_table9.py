@@ -80,7 +80,7 @@ def plan(runs=None) -> pd.DataFrame:
 
 
 def evaluator(preset: str, sets):
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     from dem_core.presets import parse_set
     settings = dict(parse_set(s) for s in ["interactions.pairs=single_factor", *sets])
     return DrumEvaluator(preset, parameters=list(parameter_keys().values()), settings=settings)
@@ -138,7 +138,7 @@ def fit_against_table10(runs: pd.DataFrame, offset_deg: float = 0.0, column: str
     """The quadratic on the 17 runs' `column` beside Table 10 and Equation 2 (None with fewer runs)."""
     if len(runs) < 17 or runs["run"].nunique() < 17:
         return None
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
     from doe.factors import Factor
     from seedcal import data
     lv = data.load_table("table8_bbd_factor_levels")

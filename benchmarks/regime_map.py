@@ -23,8 +23,8 @@ sys.path.insert(0, str(ROOT))
 
 def points(paths):
     """(preset, settled bulk fill, wall friction, regime, angle) of every run in `paths`
-    (`analysis.plots.regime_point`; a bench_presets baseline row takes its preset's friction)."""
-    from analysis.plots import regime_point
+    (`analysis.report.plots.regime_point`; a bench_presets baseline row takes its preset's friction)."""
+    from analysis.report.plots import regime_point
     out = []
     for path in paths:
         with open(path) as fh:
@@ -46,7 +46,7 @@ def _preset_wall_friction(preset):
 
 
 def draw(pts, out, targets=(38.0, 38.6, 49.0)):
-    from analysis.plots import figure_png, regime_map_plot
+    from analysis.report.plots import figure_png, regime_map_plot
     from seedcal.atomic import atomic_path
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     png = figure_png(regime_map_plot(pts, targets), dpi=120)

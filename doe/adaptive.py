@@ -30,7 +30,7 @@ m - T of one sign), the target is declared unreachable and the design stops.
 `doe` does not import `analysis`: the surrogate is a factory ``surrogate(Z, y) -> model`` with
 Z the coded free factors (n, d) and y the responses (n,), the model having
 ``predict(Z) -> (mean, sd)`` (posterior mean and sd of f, not including noise) at coded points.
-`analysis.gp.gp_surrogate` builds one from the Gaussian process. The evaluator follows the
+`analysis.stats.gp.gp_surrogate` builds one from the Gaussian process. The evaluator follows the
 campaign contract (`doe.campaign`): ``evaluator(params, seed) -> {response: value}``, each
 run with its own seed `doe.campaign.run_seed(seed, run)`.
 """

@@ -99,7 +99,7 @@ def run_adaptive_campaign(directory: str | os.PathLike, factors: Sequence[Factor
     target : float
         Contour level [response units].
     surrogate : callable
-        ``surrogate(Z, y) -> model`` (`doe.adaptive`), e.g. ``analysis.gp.gp_surrogate()``.
+        ``surrogate(Z, y) -> model`` (`doe.adaptive`), e.g. ``analysis.stats.gp.gp_surrogate()``.
     surrogate_config : dict, optional
         What identifies the surrogate (stored; compared on resume); default ``surrogate.config``.
     response : str, optional

@@ -30,7 +30,7 @@ bitwise the results of an uninterrupted one; a second concurrent campaign on the
 is refused; failed runs keep their error and are re-run only when asked (``retry_failed``).
 
 `doe` knows nothing of the DEM or of fitted surfaces: evaluators come from the caller
-(`analysis.evaluators.make_evaluator` builds them from a spec).
+(`analysis.evaluators.registry.make_evaluator` builds them from a spec).
 """
 from __future__ import annotations
 

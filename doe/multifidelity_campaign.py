@@ -6,7 +6,7 @@ some of them (nested: the co-kriging's predictions are exact there), then adds o
 time, choosing its setting and its fidelity by the expected information about the
 high-fidelity target contour per CPU second:
 
-- the surrogate (``surrogate(frame) -> model``; `analysis.multifidelity.multifidelity_surrogate`)
+- the surrogate (``surrogate(frame) -> model``; `analysis.stats.cokriging.multifidelity_surrogate`)
   gives, over a scrambled Sobol set of candidates c of the coded box, the high fidelity's
   posterior mean m_c and sd s_c, and the variance a run at setting x of fidelity l would
   remove at c, r_l(c, x) (`model.variance_reduction`);

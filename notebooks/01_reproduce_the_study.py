@@ -37,8 +37,8 @@ import pandas as pd
 
 from analysis.audit import audit
 from analysis import fit_response_surface, invert   # the public API (docs/api-quickstart.md)
-from analysis.surface import PolynomialSurface
-from analysis.plots import show
+from analysis.stats.surface import PolynomialSurface
+from analysis.report.plots import show
 from analysis.reproduce import published_table10, reproduce, study_factors
 from seedcal import data
 

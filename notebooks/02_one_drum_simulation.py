@@ -34,7 +34,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from analysis.plots import show
+from analysis.report.plots import show
 from dem_core import dynamic_angle, load_config, preset_names, simulate_drum   # the public API
 from dem_core.angle import plot_cross_section
 from dem_core.dumps import read_frames

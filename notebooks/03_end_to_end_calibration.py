@@ -14,7 +14,7 @@
 # %% [markdown]
 # # 03 An end-to-end calibration
 #
-# `analysis.calibrate.calibrate` runs the study's section 4.3 unattended: single-factor
+# `analysis.calibration.workflow.calibrate` runs the study's section 4.3 unattended: single-factor
 # screening around a baseline -> ranges narrowed to bracket the target -> Box-Behnken over
 # them -> fit, ANOVA, reduction -> inversion to 38.6 deg with G fixed at 0.01 -> validation
 # runs at the chosen point -> an HTML report. Every stage is a resumable campaign
@@ -34,9 +34,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.calibrate import calibrate
+from analysis.calibration.workflow import calibrate
 from analysis.study import study_evaluator
-from analysis.plots import show
+from analysis.report.plots import show
 from analysis.reproduce import reproduce
 
 work = Path(tempfile.mkdtemp(prefix="seedcal-calibrate-"))

@@ -27,13 +27,13 @@ import numpy as np
 import pandas as pd
 
 import seedcal
-from analysis.canonical import canonical_analysis, ridge_analysis
-from analysis.diagnostics import box_cox, diagnostics
-from analysis.fit_summary import fit_summary
-from analysis.plots import diagnostics_plot, show
-from analysis.reduction import backward_elimination, select_by_criterion
+from analysis.stats.canonical import canonical_analysis, ridge_analysis
+from analysis.stats.diagnostics import box_cox, diagnostics
+from analysis.stats.fit_summary import fit_summary
+from analysis.report.plots import diagnostics_plot, show
+from analysis.stats.reduction import backward_elimination, select_by_criterion
 from analysis.reproduce import study_factors
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from doe import Factor, box_behnken, central_composite, evaluate_design, relative_efficiency
 from seedcal import data
 

@@ -2,7 +2,7 @@
 
 ``analysis`` and ``dem_core`` list their public names and the module of each; importing the
 package then costs nothing (no statsmodels, no Numba), and ``analysis.fit_response_surface``
-imports `analysis.rsm` the first time it is read.
+imports `analysis.stats.rsm` the first time it is read.
 """
 from __future__ import annotations
 

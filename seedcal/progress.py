@@ -6,7 +6,7 @@ shows how far the job is and when it should end. The ETA is extrapolated from th
 process has finished, so that a resumed job's is not skewed by the runs done before it.
 
 `RunProgress.stage(name)` is the ``progress(stage) -> progress(finished, failed)`` callable of
-`analysis.calibrate.calibrate`; `doe.campaign.run_campaign` sets the stage's ``total`` (its runs
+`analysis.calibration.workflow.calibrate`; `doe.campaign.run_campaign` sets the stage's ``total`` (its runs
 to evaluate) when it starts, and an adaptive campaign sets it again for each batch.
 """
 from __future__ import annotations

@@ -80,5 +80,5 @@ def table9():
 @pytest.fixture(scope="module")
 def table9_fit(table9):
     """The full quadratic fitted to Table 9 as published."""
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
     return fit_response_surface(table9, "angle_deg", ["E", "F", "G"])

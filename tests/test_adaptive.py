@@ -11,7 +11,7 @@ import pytest
 from scipy import integrate
 from scipy.stats import norm
 
-from analysis.gp import gp_surrogate
+from analysis.stats.gp import gp_surrogate
 from doe.adaptive import adaptive_design, band_fraction, contour_expected_improvement
 from doe.factors import Factor
 from seedcal.errors import InputError

@@ -17,8 +17,8 @@ import pytest
 from cli_util import cli_process, kill_at_random_moments
 
 from analysis.cli import main
-from analysis.evaluators import make_evaluator
-from analysis.gp import gp_surrogate
+from analysis.evaluators.registry import make_evaluator
+from analysis.stats.gp import gp_surrogate
 from doe.adaptive import adaptive_design
 from doe.adaptive_campaign import run_adaptive_campaign
 from doe.campaign import campaign_results, campaign_status
@@ -277,8 +277,8 @@ def test_factor_names_map_to_the_evaluators_parameters_as_calibrate_maps_them(tm
     """`seedcal run --design adaptive` maps E, F, G to the DEM's keys the way `seedcal calibrate`
     does (one function); reference: the study's Table 8 (E: rolling friction seed-304, F: static
     friction seed-seed, G: rolling friction seed-seed) and, end to end, the synthetic drum law
-    written out here from analysis/synthetic_evaluator.py's docstring."""
-    from analysis.calibrate_adaptive import RenamedEvaluator, evaluator_columns, evaluator_for_factors
+    written out here from analysis/evaluators/synthetic.py's docstring."""
+    from analysis.calibration.adaptive import RenamedEvaluator, evaluator_columns, evaluator_for_factors
     dem = make_evaluator("dem,preset=smoke")
     ev, col = evaluator_columns(["E", "pairs.seed-seed.static_friction", "G"], dem)
     assert col == {"E": "pairs.seed-304.rolling_friction", "pairs.seed-seed.static_friction":
@@ -349,7 +349,7 @@ def test_run_adaptive_on_the_dem_smoke_cut_short(tmp_path, capsys):
 def test_run_adaptive_design_resumes_with_the_stored_settings(tmp_path, bowl):
     """The API behind `seedcal run --design adaptive`: settings left out on a resume are the
     campaign's own (issue 28: that logic lived only in the CLI)."""
-    from analysis.calibrate_adaptive import RUN_ADAPTIVE_DEFAULTS, run_adaptive_design
+    from analysis.calibration.adaptive import RUN_ADAPTIVE_DEFAULTS, run_adaptive_design
     from doe.adaptive_campaign import stored_settings
     ev = make_evaluator(f"surface:{bowl},noise=0.01")
     factors = [Factor("x1", -1.0, 1.0), Factor("x2", -1.0, 1.0)]

@@ -1,11 +1,11 @@
-"""analysis.anova.anova_table used on its own (a model matrix and a response, no data frame)."""
+"""analysis.stats.anova.anova_table used on its own (a model matrix and a response, no data frame)."""
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.anova import aliased_columns, anova_table
+from analysis.stats.anova import aliased_columns, anova_table
 from seedcal.errors import InputError
 
 HERE = Path(__file__).parent / "textbook"

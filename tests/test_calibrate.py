@@ -1,4 +1,4 @@
-"""`seedcal calibrate` (analysis.calibrate): the study's workflow end to end on the study's surface.
+"""`seedcal calibrate` (analysis.calibration.workflow): the study's workflow end to end on the study's surface.
 
 References (none computed by seedcal):
 - the study's optimum E = 0.012, F = 0.31 at G = 0.010 for 38.6 deg (section 4.3.4, from
@@ -20,13 +20,13 @@ import pandas as pd
 import pytest
 from scipy.optimize import brentq
 
-from analysis.calibration_files import CalibrationIncomplete
+from analysis.calibration.files import CalibrationIncomplete
 from analysis.parameters import FreeParameter
-from analysis.calibrate import calibrate, narrow_range
+from analysis.calibration.workflow import calibrate, narrow_range
 from analysis.study import study_evaluator, study_parameters
 from analysis.cli import main
-from analysis.surface import SurfaceEvaluator
-from analysis.evaluators import make_evaluator
+from analysis.stats.surface import SurfaceEvaluator
+from analysis.evaluators.registry import make_evaluator
 from doe.campaign import campaign_status
 from seedcal import data as sdata
 from seedcal.errors import InputError
@@ -241,9 +241,9 @@ def test_default_calibrate_is_the_dem_on_smoke(tmp_path, monkeypatch, capsys):
     """A bare `seedcal calibrate` runs the DEM drum on its default preset, one worker per CPU,
     validating the closest point when the target is out of reach, and its banner says what the
     preset is. The calibration itself is replaced here (it takes minutes: see the validate test)."""
-    import analysis.calibrate as cal
-    from analysis.calibration_defaults import cpu_count as _cpu_count
-    from analysis.dem_evaluator import DEFAULT_PRESET, DrumEvaluator
+    import analysis.calibration.workflow as cal
+    from analysis.calibration.defaults import cpu_count as _cpu_count
+    from analysis.evaluators.dem import DEFAULT_PRESET, DrumEvaluator
     seen = {}
 
     class Done:
@@ -271,7 +271,7 @@ def test_default_calibrate_is_the_dem_on_smoke(tmp_path, monkeypatch, capsys):
 
 
 def test_dem_evaluator_uses_the_default_preset(capsys):
-    from analysis.dem_evaluator import DEFAULT_PRESET, DrumEvaluator
+    from analysis.evaluators.dem import DEFAULT_PRESET, DrumEvaluator
     ev = make_evaluator("dem")
     assert isinstance(ev, DrumEvaluator) and ev.preset == DEFAULT_PRESET
     # the study's free parameters by their configuration keys (data/single_factor_levels.toml)
@@ -306,7 +306,7 @@ def test_free_parameter_validation():
 def test_dem_calibration_tiny_preset_states_its_validation_error(tmp_path):
     """The whole workflow on the DEM: the smoke preset cut to 0.3 s filling and 1 s turning.
     Nothing is asserted about the angle itself (the validation error is stated, not tuned)."""
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     tiny = tmp_path / "tiny.toml"
     tiny.write_text("[time]\nfill_s = 0.3\nspin_up_s = 0.2\nduration_s = 1.0\n")
     # on smoke the beds slip and 38.6 deg lies above the fitted surface (measured here 2026-12-12:
@@ -334,7 +334,7 @@ def test_two_free_parameters_ccd_with_a_constant(tmp_path):
 
 
 def test_cli_exit_1_when_runs_fail(tmp_path, capsys, monkeypatch):
-    import analysis.evaluators as evs
+    import analysis.evaluators.registry as evs
     ev = study_evaluator(noise=False)
 
     class Failing(_Interrupting):
@@ -362,7 +362,7 @@ def test_adaptive_calibration_recovers_the_box_behnken_curve(surface_run, tmp_pa
     assert out["report"] == str(d / "report.html")   # the GP's sections (tests/test_report.py)
     # the calibration's GP, refitted from its design runs with its settings (the same fit: it predicts
     # the validated point exactly as the calibration did)
-    from analysis.gp import fit_gaussian_process
+    from analysis.stats.gp import fit_gaussian_process
     from doe.factors import Factor
     fit = fit_gaussian_process(pd.DataFrame(out["design"]), "angle_deg", [Factor("E", 0.01, 0.03), Factor("F", 0.3, 0.5)],
                                kernel="matern52", n_restarts=2)
@@ -399,9 +399,9 @@ def test_calibrate_and_the_command_line_share_one_set_of_defaults():
     import argparse
     import inspect
 
-    import analysis.calibrate as cal
+    import analysis.calibration.workflow as cal
     from analysis.cli import calibrate as cli
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     sig = inspect.signature(cal.calibrate).parameters
     parser = argparse.ArgumentParser()
     cli.register(parser.add_subparsers())

@@ -83,8 +83,8 @@ def test_a_terminal_gets_one_redrawn_bar():
 
 
 def test_calibrate_prints_its_banner_before_the_first_stage(tmp_path, monkeypatch, capsys):
-    import analysis.calibrate as cal
-    from analysis.calibration_files import CalibrationIncomplete
+    import analysis.calibration.workflow as cal
+    from analysis.calibration.files import CalibrationIncomplete
     seen = {}
 
     def fake(directory, evaluator, **kw):

@@ -1,4 +1,4 @@
-"""Campaigns (doe.campaign, doe.campaign_store), the surface evaluator (analysis.evaluators)
+"""Campaigns (doe.campaign, doe.campaign_store), the surface evaluator (analysis.evaluators.registry)
 and the `seedcal run / status / results` commands. Kill -9 resumption: test_campaign_kill.py."""
 import json
 import math
@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from analysis.cli import main
-from analysis.surface import SurfaceEvaluator
-from analysis.evaluators import make_evaluator
+from analysis.stats.surface import SurfaceEvaluator
+from analysis.evaluators.registry import make_evaluator
 from doe.campaign import ProgressBar, campaign_results, campaign_status, run_campaign, run_seed
 from doe.campaign_store import CampaignLock, CampaignStore, store_path
 from seedcal import data
@@ -113,7 +113,7 @@ def test_surface_evaluator_categorical_effect_columns_by_hand():
 
 
 def test_surface_evaluator_matches_a_seedcal_fit_of_table9():
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
     from doe.factors import Factor
     t9 = data.load_table("table9_bbd_angles")
     fit = fit_response_surface(t9, "angle_deg", model="quadratic",
@@ -332,7 +332,7 @@ def test_cli_run_status_results_json_and_fit_roundtrip(tmp_path, fit_file, capsy
     assert side["config_hash"] == st["config_hash"]
     # loadable by the fit: the noiseless part of every run is Eq. 2, so the refit with the
     # sidecar's coding recovers Eq. 2's coefficients to within the noise
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
     from doe.plan import read_sidecar
     fit = fit_response_surface(pd.read_csv(res), "angle_deg", model="quadratic", sidecar=read_sidecar(res)["factors"])
     b = fit.params_coded

@@ -30,7 +30,7 @@ def campaign(tmp_path):
 # a campaign that kills itself (kill -9) inside the evaluator of run `k + 1`, after k commits
 _KILLED_AT = """
 import os, sys
-from analysis.evaluators import make_evaluator
+from analysis.evaluators.registry import make_evaluator
 from doe.campaign import run_campaign
 ev = make_evaluator(sys.argv[3])
 k = int(sys.argv[4])

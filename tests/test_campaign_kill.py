@@ -16,7 +16,7 @@ import pytest
 from cli_util import ROOT, cli_process, done_count, kill_at_random_moments
 
 from analysis.cli import main
-from analysis.evaluators import make_evaluator
+from analysis.evaluators.registry import make_evaluator
 from doe.campaign import campaign_results, run_campaign
 from doe.campaign_store import store_path
 from seedcal import data

@@ -4,7 +4,7 @@ import json
 import pytest
 
 from analysis.cli import main
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.data import load_table
 

@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.desirability import Goal, individual_desirability, optimize
-from analysis.rsm import fit_response_surface
+from analysis.stats.desirability import Goal, individual_desirability, optimize
+from analysis.stats.rsm import fit_response_surface
 
 from cli_util import run_cli as run
 

@@ -3,8 +3,8 @@ chosen point inside the frame, no legend entry for points off it, slices over a 
 import numpy as np
 import pytest
 
-from analysis import plots
-from analysis.rsm import fit_response_surface
+from analysis.report import plots
+from analysis.stats.rsm import fit_response_surface
 from seedcal.data import load_table
 
 

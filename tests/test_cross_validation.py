@@ -1,4 +1,4 @@
-"""Cross-validated comparison (analysis.cross_validation): the study's published predicted R2,
+"""Cross-validated comparison (analysis.stats.cross_validation): the study's published predicted R2,
 the closed-form expectation of the leave-one-out error of least squares, analytic functions
 with noise, k-fold folds, failed folds and bad input."""
 import json
@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.cross_validation import cross_validate
-from analysis.rsm import fit_response_surface
+from analysis.stats.cross_validation import cross_validate
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.data import load_properties, load_table
 from seedcal.errors import InputError

@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from analysis.study import study_evaluator
-from analysis.evaluators import make_evaluator
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator
+from analysis.evaluators.registry import make_evaluator
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator
 from doe.campaign import campaign_results, run_campaign
 from seedcal import data
 from seedcal.jsonio import dumps

@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator
 from doe.campaign import campaign_results, campaign_status, run_campaign
 
 distributed = pytest.importorskip("distributed")
@@ -87,8 +87,8 @@ def test_killed_worker_run_is_retried_elsewhere_from_its_checkpoint(tmp_path):
 
 
 def test_multifidelity_design_on_a_process_cluster_gives_the_local_runs(tmp_path):
-    from analysis.calibrate_adaptive import RenamedEvaluator
-    from analysis.multifidelity import multifidelity_surrogate
+    from analysis.calibration.adaptive import RenamedEvaluator
+    from analysis.stats.cokriging import multifidelity_surrogate
     from doe.factors import Factor
     from doe.multifidelity_campaign import run_multifidelity_campaign
     column = {"E": KEYS[0], "F": KEYS[1], "G": KEYS[2]}

@@ -71,8 +71,8 @@ def test_every_module_is_documented(built, package):
 def test_docstrings_reach_the_pages(built):
     _, html = built
     # a public function and a results class of each package, by their autodoc anchors
-    for page, anchors in {"api/analysis": ["analysis.rsm.fit_response_surface", "analysis.inversion.invert",
-                                           "analysis.rsm.ResponseSurfaceFit"],
+    for page, anchors in {"api/analysis": ["analysis.stats.rsm.fit_response_surface", "analysis.stats.inversion.invert",
+                                           "analysis.stats.rsm.ResponseSurfaceFit"],
                           "api/doe": ["doe.box_behnken.box_behnken", "doe.plan.Plan"],
                           "api/dem_core": ["dem_core.angle.dynamic_angle"]}.items():
         text = (html / f"{page}.html").read_text(encoding="utf-8")

@@ -32,7 +32,7 @@ def _with_examples():
 
 
 def test_some_module_has_examples():
-    assert "analysis.rsm" in _with_examples()
+    assert "analysis.stats.rsm" in _with_examples()
 
 
 @pytest.mark.parametrize("name", _with_examples())

@@ -116,7 +116,7 @@ def test_csv_export_round_trips(tmp_path):
 
 
 def test_calibration_is_applied(tmp_path):
-    from analysis.calibration_files import chosen_settings
+    from analysis.calibration.files import chosen_settings
     from analysis.study import study_parameters
     cal = {"chosen": {"E": 0.0131, "F": 0.3016, "G": 0.01},
            "parameters": [p.to_dict() for p in study_parameters()], "constants": {}}

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from analysis.fit_summary import fit_summary
-from analysis.rsm import fit_response_surface
+from analysis.stats.fit_summary import fit_summary
+from analysis.stats.rsm import fit_response_surface
 from seedcal.data import load_table
 
 from cli_util import run_cli as run

@@ -164,7 +164,7 @@ def test_export_segments_0_and_a_refused_calibrate_leave_no_folder(tmp_path, cap
     _one_line_exit_2(["export", "--to", "liggghts", "--segments", "0", "--out", tmp_path / "x"], capsys,
                      "at least 3 facets")
     assert not (tmp_path / "x").exists()
-    import analysis.calibrate as C
+    import analysis.calibration.workflow as C
     from seedcal.errors import InputError
 
     def refuse(directory, config):   # an input refused once the folder is made (as a resume's mismatch)
@@ -252,7 +252,7 @@ def _forked_campaign(plan, d, spec, workers=1, error_file=None):
     if pid == 0:   # pragma: no cover (the child)
         code = 0
         try:
-            from analysis.evaluators import make_evaluator
+            from analysis.evaluators.registry import make_evaluator
             from doe.campaign import run_campaign
             from seedcal.errors import InputError
             try:
@@ -284,7 +284,7 @@ def _store_invariants(d, n):
 
 
 def _reference(tmp_path, plan, spec):
-    from analysis.evaluators import make_evaluator
+    from analysis.evaluators.registry import make_evaluator
     from doe.campaign import campaign_results, run_campaign
     run_campaign(plan, tmp_path / "ref", make_evaluator(spec.split(",delay")[0]), seed=5)
     return campaign_results(tmp_path / "ref").frame
@@ -473,7 +473,7 @@ def test_a_full_disk_stops_with_one_line_and_resumes(tmp_path):
 def test_a_killed_dem_runs_folder_keeps_its_start_snapshot_with_its_checkpoint(tmp_path):
     # a DEM run resumed from a turning checkpoint does not draw snapshot_start.png again: the
     # campaign, which empties a pending run's folder but for the evaluator's resume files, lost it
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     from doe.campaign import _fresh_run_dir, run_dir_of
     d = run_dir_of(tmp_path, 3)
     d.mkdir(parents=True)

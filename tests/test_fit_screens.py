@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis.diagnostics import box_cox, diagnostics
-from analysis.fit_summary import fit_summary
-from analysis.rsm import fit_response_surface
+from analysis.stats.diagnostics import box_cox, diagnostics
+from analysis.stats.fit_summary import fit_summary
+from analysis.stats.rsm import fit_response_surface
 from seedcal.data import load_table
 
 from cli_util import run_cli as run
@@ -33,7 +33,7 @@ def test_json_carries_every_screen(table9_csv, fit, capsys):
     assert len(runs) == 17 and [r["run"] for r in runs] == list(range(1, 18))
     assert runs[8]["cooks_distance"] == pytest.approx(diagnostics(fit).table["cooks_distance"][8])
     assert d["box_cox"]["recommended"] == box_cox(fit).recommended
-    from analysis.canonical import canonical_analysis
+    from analysis.stats.canonical import canonical_analysis
     can = canonical_analysis(fit)
     assert d["canonical"]["nature"] == can.nature == "maximum"
     assert d["canonical"]["eigenvalues"] == pytest.approx(can.eigenvalues)

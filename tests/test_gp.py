@@ -1,4 +1,4 @@
-"""Gaussian-process surrogate (analysis.gp): against scikit-learn's own predictor, Rasmussen &
+"""Gaussian-process surrogate (analysis.stats.gp): against scikit-learn's own predictor, Rasmussen &
 Williams' closed-form leave-one-out, finite differences, the study's Table 10 pure error, and
 analytic functions with known noise; degenerate inputs refused."""
 import math
@@ -9,8 +9,8 @@ import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
 
-from analysis.gp import KERNELS, correlation, correlation_grad, fit_gaussian_process
-from analysis.rsm import fit_response_surface
+from analysis.stats.gp import KERNELS, correlation, correlation_grad, fit_gaussian_process
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.data import load_table
 from seedcal.errors import InputError
@@ -196,7 +196,7 @@ def test_degenerate_inputs():
 # --- inversion on the GP: agreement with the quadratic where the quadratic fits ----------------
 
 def _agree(gp, quad, target, fixed):
-    from analysis.inversion import invert
+    from analysis.stats.inversion import invert
     rg, rq = invert(gp, target, fixed=fixed), invert(quad, target, fixed=fixed)
     assert rg.reachable and rq.reachable and rg.pieces == rq.pieces == 1
     free = list(rg.free)
@@ -241,7 +241,7 @@ def test_gp_contour_agrees_with_a_true_quadratic_and_the_closed_form_contour():
 
 
 def test_unreachable_target_on_a_gp(table9_gp):
-    from analysis.inversion import invert
+    from analysis.stats.inversion import invert
     r = invert(table9_gp, 60.0, fixed={"G": 0.01})
     assert not r.reachable and r.to_dict()["reachable"] is False
     assert r.closest is not None and r.closest["predicted"] < 60
@@ -293,8 +293,8 @@ def test_cli_gp_bad_input_is_one_line_exit_2(table9_csv, tmp_path, capsys):
 
 
 def test_contour_band_edges_and_half_width(table9_gp):
-    from analysis.gp import contour_band
-    from analysis.inversion import invert
+    from analysis.stats.gp import contour_band
+    from analysis.stats.inversion import invert
     band = contour_band(table9_gp, 38.6, {"G": 0.01})
     assert len(band.contour) == 1 and band.edges and 0 < band.band_fraction < 1
     half = np.array([0.01, 0.1])  # half ranges of E and F

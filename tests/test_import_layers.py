@@ -74,7 +74,7 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_the_library_has_no_import_cycle():
     modules = _modules()
-    assert "analysis.calibrate" in modules and "analysis.report" in modules   # the walk found the tree
+    assert "analysis.calibration.workflow" in modules and "analysis.report.writer" in modules   # the walk found the tree
     cycle = _cycle(_edges(modules))
     assert cycle is None, " -> ".join(cycle)
 
@@ -83,3 +83,36 @@ def test_the_cycle_finder_finds_a_hidden_cycle():
     # the check itself can fail: a cycle closed by one edge (as a function-level import would) is found
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": set()}) is None
+
+
+# subpackage -> the first-party packages its modules may import (ARCHITECTURE.md, "Inside
+# `analysis`"): the statistics know nothing of the evaluators, calibration or reports, and the
+# evaluators nothing of calibration or reports
+_MAY_IMPORT = {
+    "analysis.stats": ("analysis.stats", "doe", "seedcal"),
+    "analysis.evaluators": ("analysis.evaluators", "analysis.stats", "analysis.parameters",
+                            "analysis.study", "analysis.reproduce", "analysis.audit",
+                            "doe", "dem_core", "seedcal"),
+}
+
+
+def _layer_breaches(graph: dict[str, set[str]], allowed: dict[str, tuple[str, ...]]) -> list[str]:
+    def within(name, prefix):
+        return name == prefix or name.startswith(prefix + ".")
+    out = []
+    for mod, targets in graph.items():
+        for pkg, ok in allowed.items():
+            if within(mod, pkg):
+                out += [f"{mod} -> {t}" for t in sorted(targets) if not any(within(t, o) for o in ok)]
+    return out
+
+
+def test_statistics_and_evaluators_import_nothing_above_them():
+    graph = _edges(_modules())
+    assert any(m.startswith("analysis.stats.") for m in graph)   # the walk found the subpackage
+    assert _layer_breaches(graph, _MAY_IMPORT) == []
+
+
+def test_the_layer_check_finds_an_upward_import():
+    graph = {"analysis.stats.rsm": {"analysis.report.writer"}, "analysis.report.writer": {"analysis.stats.rsm"}}
+    assert _layer_breaches(graph, _MAY_IMPORT) == ["analysis.stats.rsm -> analysis.report.writer"]

@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.desirability import Goal, individual_desirability, maximize_desirability, overall_desirability
-from analysis.surface import PolynomialSurface
-from analysis.inversion import invert
+from analysis.stats.desirability import Goal, individual_desirability, maximize_desirability, overall_desirability
+from analysis.stats.surface import PolynomialSurface
+from analysis.stats.inversion import invert
 from doe.factors import Factor
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps
@@ -181,8 +181,8 @@ def test_categorical_factor_fixed_and_bad_input():
 
 # -- the compiled evaluator against the fit's own prediction (its slow, obviously correct twin) ----
 def test_evaluator_equals_fit_predict_and_its_gradient_is_exact():
-    from analysis.surface import CompiledSurface
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.surface import CompiledSurface
+    from analysis.stats.rsm import fit_response_surface
     from seedcal.data import load_table
 
     rng = np.random.default_rng(7)

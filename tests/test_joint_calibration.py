@@ -1,6 +1,6 @@
-"""Joint calibration over drum conditions (analysis.joint_calibration).
+"""Joint calibration over drum conditions (analysis.calibration.joint).
 
-Reference: the synthetic law of analysis/synthetic_evaluator.py, whose true parameters are
+Reference: the synthetic law of analysis/evaluators/synthetic.py, whose true parameters are
 known by construction (the measured angles below are the law's own values at them). A single
 condition's inversion leaves a curve; the conditions together recover the truth. Table 2's
 rows: data/table2_external_factor_angles.csv as printed in the study.
@@ -13,8 +13,8 @@ import pytest
 from analysis.parameters import FreeParameter
 from analysis.study import study_evaluator
 from analysis.cli import main
-from analysis.joint_calibration import calibrate_joint, load_conditions
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator
+from analysis.calibration.joint import calibrate_joint, load_conditions
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator
 from seedcal.errors import InputError
 
 TRUTH = {"pairs.seed-304.rolling_friction": 0.012, "pairs.seed-seed.static_friction": 0.35,

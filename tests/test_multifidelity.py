@@ -1,4 +1,4 @@
-"""The two-fidelity co-kriging surrogate (analysis/multifidelity.py) on the synthetic drum law."""
+"""The two-fidelity co-kriging surrogate (analysis/stats/cokriging.py) on the synthetic drum law."""
 import json
 import time
 
@@ -7,10 +7,10 @@ import pandas as pd
 import pytest
 from scipy.stats import qmc
 
-from analysis.evaluators import make_evaluator
-from analysis.inversion import invert
-from analysis.multifidelity import compare_surrogates, fit_multifidelity
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator
+from analysis.evaluators.registry import make_evaluator
+from analysis.stats.inversion import invert
+from analysis.stats.cokriging import compare_surrogates, fit_multifidelity
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator
 from doe.factors import Factor
 from seedcal.errors import InputError
 
@@ -156,7 +156,7 @@ def test_bad_input_is_refused():
 
 def test_biased_low_fidelity_of_the_study_surface():
     from analysis.study import study_evaluator
-    from analysis.synthetic_evaluator import BiasedLowFidelity
+    from analysis.evaluators.synthetic import BiasedLowFidelity
     study = study_evaluator(False)
     low = BiasedLowFidelity(study, cost_s=47)
     p = {"E": 0.02, "F": 0.4, "G": 0.02}
@@ -185,7 +185,7 @@ def test_dem_benchmark_held_out_errors_on_a_known_offset():
     high = t9[t9["run"].isin([1, 5, 8, 14, 16])].assign(angle_deg=lambda f: f["angle_deg"] + 2.0).reset_index(drop=True)
     f = D.held_out_errors(t9, high, "angle_deg", n_restarts=0)
     assert list(f["run"]) == [1, 5, 8, 14, 16] and f["cokriging"].notna().all()
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
     quad = fit_response_surface(t9, "angle_deg", factors=D._factors(), model="quadratic")
     r = (t9["angle_deg"] - quad.predict(t9)["predicted"]).to_numpy()[high["run"].to_numpy() - 1]
     # held out: the low quadratic + the other points' mean offset (2 + their residuals' mean)

@@ -2,9 +2,9 @@
 import pandas as pd
 import pytest
 
-from analysis.calibrate_adaptive import RenamedEvaluator
-from analysis.multifidelity import multifidelity_surrogate
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator
+from analysis.calibration.adaptive import RenamedEvaluator
+from analysis.stats.cokriging import multifidelity_surrogate
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator
 from doe.campaign import campaign_status
 from doe.factors import Factor
 from doe.multifidelity_campaign import FidelityEvaluator, multifidelity_state, run_multifidelity_campaign

@@ -77,7 +77,7 @@ def test_show_outside_a_notebook_writes_the_figure(tmp_path, monkeypatch, capsys
     """A notebook run as a script: no IPython display (the main install has no IPython; with
     it, display() outside a kernel prints ``<IPython.core.display.Image object>``)."""
     from matplotlib.figure import Figure
-    from analysis import plots
+    from analysis.report import plots
     monkeypatch.setitem(sys.modules, "IPython", None)   # the main install
     monkeypatch.setenv("SEEDCAL_FIGURE_DIR", str(tmp_path / "figs"))
     fig = Figure(figsize=(2, 2))

@@ -45,7 +45,7 @@ def test_offset_is_read_only_for_the_presets_measured(offsets_file):
 
 
 def test_dem_evaluator_states_the_offset(offsets_file):
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     offsets_file.write_text(json.dumps(_record(P.load_config("smoke", seed=1).config_hash(),
                                                P.load_config("reference", seed=1).config_hash())))
     ev = DrumEvaluator("smoke")
@@ -80,7 +80,7 @@ def test_committed_baselines_are_runs_of_the_liggghts_law(tmp_path):
     smoke = json.loads((ROOT / "benchmarks" / "results" / "smoke_baseline.json").read_text())
     angles = [r["angle_deg"] for r in smoke["runs"]]
     assert shipped["offsets"]["smoke"]["angle_deg"] == pytest.approx(sum(angles) / len(angles), abs=1e-12)
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     for name, rec in [("reference", shipped["reference"]), *shipped["offsets"].items()]:
         seed = rec["hash_seed"]
         assert P.load_config(name, seed=seed, sets=BASELINE_SETS).config_hash() == rec["config_hash"]

@@ -1,4 +1,4 @@
-"""analysis.render: simulated drums in the study's front view, and one pipeline for both angles.
+"""analysis.measure.render: simulated drums in the study's front view, and one pipeline for both angles.
 
 References: the pinhole projection in closed form (a point at depth d lands at f h / d from the
 principal point, f = radius_px D / R), and the simulation estimator `dem_core.angle.dynamic_angle`
@@ -14,7 +14,7 @@ iio = pytest.importorskip("imageio.v3")
 pytest.importorskip("skimage")
 
 from analysis import measure as M  # noqa: E402
-from analysis.render import STUDY_CAMERA_DISTANCE_M, render_drum, render_frames  # noqa: E402
+from analysis.measure.render import STUDY_CAMERA_DISTANCE_M, render_drum, render_frames  # noqa: E402
 from dem_core.angle import dynamic_angle  # noqa: E402
 from dem_core.dumps import ParticleFrame, read_csv, write_csv  # noqa: E402
 from seedcal.errors import InputError  # noqa: E402

@@ -1,4 +1,4 @@
-"""The HTML report (analysis.report): self-contained, every section shown, rendered by Chromium.
+"""The HTML report (analysis.report.writer): self-contained, every section shown, rendered by Chromium.
 
 The Chromium part needs Debian's `chromium` (apt-get install -y chromium); it is skipped, with
 that reason, only where the binary is absent. It renders a test copy of the report with a small
@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 
-from analysis.calibrate import calibrate
+from analysis.calibration.workflow import calibrate
 from analysis.study import study_evaluator
 from analysis.cli import main
-from analysis.report import ADAPTIVE_SECTIONS, CALIBRATION_SECTIONS, REPRODUCE_SECTIONS
+from analysis.report.writer import ADAPTIVE_SECTIONS, CALIBRATION_SECTIONS, REPRODUCE_SECTIONS
 from seedcal.errors import InputError
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -189,11 +189,11 @@ def test_wall_and_joint_sections_when_present(calibration_dir, tmp_path):
     """The 4.3.6 and joint stages get their sections (before Provenance) once they were run."""
     import pandas as pd
 
-    from analysis.joint_calibration import calibrate_joint
-    from analysis.report import STAGE_SECTIONS
+    from analysis.calibration.joint import calibrate_joint
+    from analysis.report.writer import STAGE_SECTIONS
     from analysis.report_folder import report_directory
-    from analysis.synthetic_evaluator import SyntheticDrumEvaluator
-    from analysis.wall_rolling import calibrate_wall_rolling
+    from analysis.evaluators.synthetic import SyntheticDrumEvaluator
+    from analysis.calibration.wall_rolling import calibrate_wall_rolling
     d = tmp_path / "cal"
     shutil.copytree(calibration_dir, d)
     ev = SyntheticDrumEvaluator()
@@ -240,7 +240,7 @@ def _rendered(path: Path, tmp_path: Path) -> tuple[dict, str]:
 def test_adaptive_calibration_report(adaptive_dir, tmp_path, capsys):
     """calibrate(design="adaptive") writes the GP's report: its own sections (no ANOVA), the
     numbers those of the calibration; `seedcal report DIR` rebuilds it; Chromium renders it."""
-    from analysis.cross_validation import cross_validate
+    from analysis.stats.cross_validation import cross_validate
     d, res = adaptive_dir
     assert res.report == str(d / "report.html")
     assert not any("report.html is not written" in n for n in res.notes)
@@ -317,7 +317,7 @@ def test_a_screening_that_slips_stops_with_advice_unless_allowed(tmp_path):
     assert (tmp_path / "c" / "1_screening").is_dir()          # the screening runs are kept
     assert not (tmp_path / "c" / "2_design").exists()
     res = calibrate(tmp_path / "c", _SlippingDrum(), validation_repeats=3, allow_slipping=True)
-    from analysis.report import calibration_answer
+    from analysis.report.writer import calibration_answer
     n = len(res.screening) + len(res.validation)     # (the design's flags are kept beside it)
     assert calibration_answer(res)["regime"]["slipped"] >= n
     assert res.fidelity["slip_criterion"]["flows"] is False
@@ -328,7 +328,7 @@ def test_a_screening_that_slips_stops_with_advice_unless_allowed(tmp_path):
 def test_report_and_summary_open_with_the_answer(calibration_dir):
     """Issue 29: the report's first section is the answer (parameters with uncertainty,
     reachable, regime, validation error, adequacy in words); the text summary opens with it too."""
-    from analysis.report import calibration_answer
+    from analysis.report.writer import calibration_answer
     text = (calibration_dir / "report.html").read_text()
     p = _Sections()
     p.feed(text)

@@ -7,11 +7,11 @@ import pytest
 import statsmodels.api as sm
 from scipy import stats
 
-from analysis.canonical import canonical_analysis, ridge_analysis
-from analysis.diagnostics import box_cox, diagnostics
-from analysis.fit_summary import fit_summary
-from analysis.reduction import backward_elimination, information_criteria, select_by_criterion
-from analysis.rsm import fit_response_surface
+from analysis.stats.canonical import canonical_analysis, ridge_analysis
+from analysis.stats.diagnostics import box_cox, diagnostics
+from analysis.stats.fit_summary import fit_summary
+from analysis.stats.reduction import backward_elimination, information_criteria, select_by_criterion
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.data import load_table
 from seedcal.errors import InputError
@@ -111,7 +111,7 @@ def test_information_criteria_match_statsmodels(table9):
 
 def test_select_by_criterion_is_exhaustive_minimum(table9):
     r = select_by_criterion(table9, "aicc")
-    from analysis.reduction import _criterion
+    from analysis.stats.reduction import _criterion
     best = _criterion(r.fit, "aicc")
     # no hierarchical single-term deletion or addition (within the start model) does better
     for t in r.fit.terms[1:]:

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.errors import InputError
 from seedcal.data import load_table

@@ -12,7 +12,7 @@ Published numbers are the study's (section 4.3.3, Table 10 and Equation 2), type
 import numpy as np
 import pytest
 
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 from seedcal.data import load_table
 

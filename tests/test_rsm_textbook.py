@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from doe.factors import Factor
 
 HERE = Path(__file__).parent / "textbook"

@@ -1,8 +1,8 @@
 """Forward and stepwise selection (issue 29) beside backward elimination, on Table 9."""
 import pytest
 
-from analysis.reduction import backward_elimination, forward_selection, stepwise_selection
-from analysis.rsm import fit_response_surface
+from analysis.stats.reduction import backward_elimination, forward_selection, stepwise_selection
+from analysis.stats.rsm import fit_response_surface
 from seedcal.data import load_table
 from seedcal.errors import InputError
 

@@ -79,12 +79,12 @@ def test_minimum_fill_is_where_the_criterion_binds():
 
 
 def test_regime_map_reads_committed_dem_runs_and_draws_the_boundary():
-    """analysis.plots.regime_point on committed DEM results (benchmarks/results/table9) and the
+    """analysis.report.plots.regime_point on committed DEM results (benchmarks/results/table9) and the
     map drawn from them: the boundary curve at each target plus one marker per run."""
     import json
     from pathlib import Path
 
-    from analysis.plots import regime_map_plot, regime_point
+    from analysis.report.plots import regime_map_plot, regime_point
     root = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "table9"
     runs = sorted(root.glob("*/run-*/result.json"))
     pts = [regime_point(json.loads(f.read_text())) for f in runs]

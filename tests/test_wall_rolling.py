@@ -1,8 +1,8 @@
-"""The study's step 4.3.6, seed-wall rolling friction from single-factor sweeps (analysis.wall_rolling).
+"""The study's step 4.3.6, seed-wall rolling friction from single-factor sweeps (analysis.calibration.wall_rolling).
 
 References: the study's Table 2 (physical angles, data/table2_external_factor_angles.csv as
 printed), its 4.3.6 results 0.011 / 0.010 (data/calibrated_parameters.toml), the closed-form
-crossing of the synthetic law (analysis/synthetic_evaluator.py's docstring, solved by hand
+crossing of the synthetic law (analysis/evaluators/synthetic.py's docstring, solved by hand
 below), and Fieller's closed-form inverse-prediction interval for a straight line (Draper &
 Smith, Applied Regression Analysis, 3rd ed., section 3.2: the roots in x of
 (y0 - a - b x)^2 = t^2 s^2 (1/n + (x - xbar)^2 / Sxx)).
@@ -16,8 +16,8 @@ from scipy.stats import t as student_t
 
 from analysis.study import study_evaluator
 from analysis.cli import main
-from analysis.synthetic_evaluator import SyntheticDrumEvaluator
-from analysis.wall_rolling import calibrate_wall_rolling, crossing, fixed_parameters, study_wall_targets
+from analysis.evaluators.synthetic import SyntheticDrumEvaluator
+from analysis.calibration.wall_rolling import calibrate_wall_rolling, crossing, fixed_parameters, study_wall_targets
 from seedcal.errors import InputError
 
 
@@ -179,7 +179,7 @@ def test_dem_wall_stage_tiny_preset(tmp_path):
     """The stage on the DEM (smoke cut to 0.3 s filling and 1 s turning): each wall's runs are
     drums with that wall, the crossing (or its absence) is stated; nothing asserted about the
     angle (not tuned). Two levels per wall keep it to four simulations."""
-    from analysis.dem_evaluator import DrumEvaluator
+    from analysis.evaluators.dem import DrumEvaluator
     from doe.campaign_store import CampaignStore
     tiny = tmp_path / "tiny.toml"
     tiny.write_text("[time]\nfill_s = 0.3\nspin_up_s = 0.2\nduration_s = 1.0\n")

@@ -1,14 +1,14 @@
 """``seedcal calibrate --design multifidelity``: its options, their checks, and the run
-(`analysis.calibrate_multifidelity.calibrate_multifidelity` does the work)."""
+(`analysis.calibration.multifidelity.calibrate_multifidelity` does the work)."""
 from __future__ import annotations
 
 import math
 import sys
 
-from analysis.calibrate_multifidelity import calibrate_multifidelity
-from analysis.calibration_files import CalibrationIncomplete
+from analysis.calibration.multifidelity import calibrate_multifidelity
+from analysis.calibration.files import CalibrationIncomplete
 from analysis.cli._common import number_assignments
-from analysis.evaluators import make_evaluator
+from analysis.evaluators.registry import make_evaluator
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps
 

@@ -1,8 +1,8 @@
 """`seedcal calibrate --stage walls | --conditions table2|FILE.csv`: the stages after the main one.
 
 Kept out of analysis/cli/calibrate.py (which only adds these options and hands over): the wall
-rolling friction of the study's step 4.3.6 (`analysis.wall_rolling`, folder DIR/4_walls) and
-the joint calibration over drum conditions (`analysis.joint_calibration`, folder DIR/5_joint).
+rolling friction of the study's step 4.3.6 (`analysis.calibration.wall_rolling`, folder DIR/4_walls) and
+the joint calibration over drum conditions (`analysis.calibration.joint`, folder DIR/5_joint).
 When DIR holds a finished calibration, the wall stage holds its calibrated parameters.
 """
 from __future__ import annotations
@@ -56,7 +56,7 @@ def _angles(items):
 
 def run_stage(args, evaluator, fixed, progress) -> int:
     """Run the stage asked for; print its summary or one JSON object."""
-    from analysis.calibration_files import CalibrationIncomplete, RESULT_NAME
+    from analysis.calibration.files import CalibrationIncomplete, RESULT_NAME
     from doe.campaign import campaign_folder
     from seedcal.errors import InputError
     from seedcal.jsonio import dumps
@@ -67,7 +67,7 @@ def run_stage(args, evaluator, fixed, progress) -> int:
     d = campaign_folder(args.dir)   # created if missing; its parent must exist
     try:
         if stage == "walls":
-            from analysis.wall_rolling import WALLS_DIR, calibrate_wall_rolling
+            from analysis.calibration.wall_rolling import WALLS_DIR, calibrate_wall_rolling
             levels = None
             if args.levels:
                 try:
@@ -81,7 +81,7 @@ def run_stage(args, evaluator, fixed, progress) -> int:
                                          fixed=fixed or None, method=args.crossing, workers=args.workers,
                                          seed=args.seed, progress=progress)
         else:
-            from analysis.joint_calibration import JOINT_DIR, calibrate_joint
+            from analysis.calibration.joint import JOINT_DIR, calibrate_joint
             res = calibrate_joint(d / JOINT_DIR, evaluator, args.conditions or "table2", fixed=fixed or None,
                                   workers=args.workers, seed=args.seed, progress=progress)
     except CalibrationIncomplete as exc:

@@ -1,5 +1,5 @@
 """`seedcal fit --surrogate gp|auto`: the Gaussian process, or the surrogate chosen by
-cross-validation (analysis.gp, analysis.cross_validation). Called from `analysis.cli.fit`; a
+cross-validation (analysis.stats.gp, analysis.stats.cross_validation). Called from `analysis.cli.fit`; a
 private module (leading underscore), so it is not a subcommand of its own.
 
 - ``gp``: `fit_gaussian_process`; ``--json`` prints `GaussianProcessFit.to_dict()`.
@@ -17,14 +17,14 @@ from seedcal.jsonio import dumps
 
 
 def _resolved_factors(frame, response, factors, sidecar, where):
-    from analysis.rsm import factor_names
+    from analysis.stats.rsm import factor_names
     from doe.coding import resolve_coding
     names, options, _ = factor_names(frame, response, factors, sidecar, None)
     return list(resolve_coding(frame, names, options=options, sidecar=sidecar, where=where).factors)
 
 
 def run_surrogate(args, frame, sidecar, factors, model) -> int:
-    from analysis.gp import KERNELS, fit_gaussian_process
+    from analysis.stats.gp import KERNELS, fit_gaussian_process
 
     for flag, given in (("--block", args.block), ("--terms", args.terms), ("--fit-summary", args.fit_summary)):
         if given:
@@ -44,7 +44,7 @@ def run_surrogate(args, frame, sidecar, factors, model) -> int:
     facs = _resolved_factors(frame, args.response, factors, sidecar, args.data)
     gp_options = {"kernel": args.kernel, "n_restarts": args.restarts, "seed": args.seed}
     if args.surrogate == "auto":
-        from analysis.cross_validation import choose_surrogate
+        from analysis.stats.cross_validation import choose_surrogate
         choice = choose_surrogate(frame, args.response, facs, alpha_out=args.alpha_out, gp_options=gp_options,
                                   seed=args.seed, where=args.data)
         out, text = choice.to_dict(), choice.summary()

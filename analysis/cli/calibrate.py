@@ -1,4 +1,4 @@
-"""`seedcal calibrate`: the study's calibration from screening to report (`analysis.calibrate`).
+"""`seedcal calibrate`: the study's calibration from screening to report (`analysis.calibration.workflow`).
 
 With no arguments: the built-in default, seedcal's DEM drum on its default preset (smoke), with
 as many worker processes as CPUs; the output's banner says what that preset is (DEFAULT_REASON).
@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import sys
 
-from analysis.calibration_defaults import (  # one set of defaults: the API's
+from analysis.calibration.defaults import (  # one set of defaults: the API's
     DEFAULT_EVALUATOR,
     DEFAULT_IF_UNREACHABLE,
     IF_UNREACHABLE,
     default_workers,
 )
-from analysis.calibration_defaults import DEFAULT_EVALUATOR_REASON as DEFAULT_REASON
+from analysis.calibration.defaults import DEFAULT_EVALUATOR_REASON as DEFAULT_REASON
 
 HELP = "calibrate contact parameters: screening, narrowing, Box-Behnken, fit, inversion, validation, report"
 
@@ -125,7 +125,7 @@ def expected_runs(args) -> dict:
                        baseline={p.name: p.baseline for p in params}, shared_baseline="per_factor")
     box = [Factor(p.name, p.levels[0], p.levels[-1]) for p in params]
     if args.design == "adaptive":
-        from analysis.calibrate_adaptive import ADAPTIVE_DEFAULTS
+        from analysis.calibration.adaptive import ADAPTIVE_DEFAULTS
         n_design = args.budget or ADAPTIVE_DEFAULTS["budget"]
     elif args.design == "central_composite":
         n_design = len(central_composite(box, alpha="face").frame)
@@ -136,9 +136,9 @@ def expected_runs(args) -> dict:
 
 
 def run(args) -> int:
-    from analysis.calibration_files import CalibrationIncomplete
-    from analysis.calibrate import calibrate
-    from analysis.evaluators import make_evaluator
+    from analysis.calibration.files import CalibrationIncomplete
+    from analysis.calibration.workflow import calibrate
+    from analysis.evaluators.registry import make_evaluator
     from seedcal.errors import InputError
     from seedcal.jsonio import dumps
     from seedcal.progress import RunProgress

@@ -69,7 +69,7 @@ def run(args) -> int:
     output_folder(args.out)
     calibration, settings, warning = None, None, None
     if args.calibration:
-        from analysis.calibration_files import chosen_settings, load_calibration, unreachable_warning
+        from analysis.calibration.files import chosen_settings, load_calibration, unreachable_warning
         calibration = load_calibration(args.calibration)
         settings, warning = chosen_settings(calibration), unreachable_warning(calibration)
     preset, why = _preset(args, calibration)

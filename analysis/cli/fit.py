@@ -1,7 +1,7 @@
-"""`seedcal fit`: fit a response surface with Design-Expert's ANOVA and statistics (analysis.rsm).
+"""`seedcal fit`: fit a response surface with Design-Expert's ANOVA and statistics (analysis.stats.rsm).
 
 The command only parses and calls the API: `fit_response_surface`; ``--reduce`` / ``--select``
-`analysis.reduction`; ``--fit-summary``, ``--diagnostics``, ``--box-cox``, ``--canonical`` the
+`analysis.stats.reduction`; ``--fit-summary``, ``--diagnostics``, ``--box-cox``, ``--canonical`` the
 matching `analysis` screens (Design-Expert's), each in the text and as a key of ``--json``,
 which prints `ResponseSurfaceFit.to_dict()` with them.
 ``--surrogate gp|auto`` goes to `analysis.cli._surrogate` (Gaussian process, cross-validation).
@@ -61,7 +61,7 @@ def register(sub):
     p.add_argument("--canonical", action="store_true",
                    help="also canonical and ridge analysis of the second-order surface ('canonical', 'ridge' in --json)")
     p.add_argument("--surrogate", choices=("quadratic", "gp", "auto"), default="quadratic",
-                   help="quadratic: the response surface (default); gp: a Gaussian process (analysis.gp); auto: "
+                   help="quadratic: the response surface (default); gp: a Gaussian process (analysis.stats.gp); auto: "
                    "the quadratic, the reduced quadratic or the GP, whichever has the smallest leave-one-out RMSE "
                    "(the comparison is in 'cross_validation')")
     p.add_argument("--kernel", default="matern52", help="GP kernel: matern52 (default), matern32, rbf")
@@ -94,7 +94,7 @@ def add_surface_arguments(p, response: bool = True):
 def surfaces_from_arguments(args, responses):
     """(fits, frame, factor notes): one `fit_response_surface` per response, from the arguments of
     `add_surface_arguments`."""
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
 
     frame, sidecar = read_data(args.data)
     for r in responses:
@@ -117,7 +117,7 @@ def surfaces_from_arguments(args, responses):
 
 
 def run(args) -> int:
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.rsm import fit_response_surface
 
     if args.out:
         check_writable(args.out)  # fail before the work, not after
@@ -165,20 +165,20 @@ def run(args) -> int:
         if reduction.kept_for_hierarchy:
             out["notes"].append("kept only for hierarchy: " + ", ".join(reduction.kept_for_hierarchy))
     if args.fit_summary:
-        from analysis.fit_summary import fit_summary
+        from analysis.stats.fit_summary import fit_summary
         extra["fit_summary"] = fit_summary(frame, args.response, factors=list(fit.factors), block=args.block,
                                            where=args.data)
     if args.diagnostics:
-        from analysis.diagnostics import diagnostics
+        from analysis.stats.diagnostics import diagnostics
         extra["diagnostics"] = diagnostics(fit)
     if args.box_cox:
-        from analysis.diagnostics import box_cox
+        from analysis.stats.diagnostics import box_cox
         extra["box_cox"] = box_cox(fit, shift=args.transform_shift) if transform is None else \
             box_cox(fit_response_surface(frame, args.response, factors=list(fit.factors), model=fit.terms[1:] or "mean",
                                          block=args.block, ss_type=args.ss_type, where=args.data),
                     shift=args.transform_shift)
     if args.canonical:
-        from analysis.canonical import canonical_analysis, ridge_analysis
+        from analysis.stats.canonical import canonical_analysis, ridge_analysis
         extra["canonical"] = canonical_analysis(fit)
         ridge = ridge_analysis(fit)
         out["ridge"] = [{k: (None if v is None or (isinstance(v, float) and v != v) else v) for k, v in r.items()}
@@ -215,7 +215,7 @@ def _write_plots(fit, folder: Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from analysis.plots import cube_plot, interaction_plot
+    from analysis.report.plots import cube_plot, interaction_plot
     from seedcal.atomic import atomic_path
     names = [f.name for f in fit.factors if f.kind == "numeric"]
     if len(names) < 2:
@@ -249,7 +249,7 @@ def _transform_argument(args, fit):
         return None
     text = text.strip().lower()
     if text == "auto":
-        from analysis.diagnostics import box_cox
+        from analysis.stats.diagnostics import box_cox
         lam = box_cox(fit, shift=args.transform_shift).recommended
     elif text in _NAMED_LAMBDAS:
         lam = _NAMED_LAMBDAS[text]
@@ -262,7 +262,7 @@ def _transform_argument(args, fit):
 
 
 def _select(fit, method, args):
-    from analysis import reduction as red
+    from analysis.stats import reduction as red
     for name in ("alpha_in", "alpha_out"):
         if not (0 < getattr(args, name) < 1):
             raise InputError(f"--{name.replace('_', '-')} {getattr(args, name)!r}: must be between 0 and 1")

@@ -1,4 +1,4 @@
-"""`seedcal invert`: invert a fitted response surface to a measured target (analysis.inversion)."""
+"""`seedcal invert`: invert a fitted response surface to a measured target (analysis.stats.inversion)."""
 from __future__ import annotations
 
 import dataclasses
@@ -52,7 +52,7 @@ def register(sub):
     p.add_argument("--model", default="quadratic", help="linear, 2fi, quadratic (default), cubic, or terms E,F,E*F")
     p.add_argument("--surrogate", choices=("quadratic", "gp"), default="quadratic",
                    help="surface to invert: the --model response surface (default) or a Gaussian process "
-                   "(analysis.gp; its intervals are credible/predictive intervals)")
+                   "(analysis.stats.gp; its intervals are credible/predictive intervals)")
     p.add_argument("--kernel", default="matern52", help="GP kernel: matern52 (default), matern32, rbf")
     p.add_argument("--restarts", type=int, default=5, help="GP likelihood restarts (default 5)")
     p.add_argument("--alpha", type=float, default=0.05, help="1 - confidence level of intervals (default 0.05)")
@@ -64,8 +64,8 @@ def register(sub):
 
 
 def run(args) -> int:
-    from analysis.inversion import invert
-    from analysis.rsm import fit_response_surface
+    from analysis.stats.inversion import invert
+    from analysis.stats.rsm import fit_response_surface
 
     responses, targets = list(args.response), list(args.target)
     if len(responses) != len(targets):
@@ -87,7 +87,7 @@ def run(args) -> int:
     factors, factor_notes = factor_arguments(frame, args.factor, sidecar, responses)
     model = model_argument(args.model)
     if args.surrogate == "gp":
-        from analysis.gp import fit_gaussian_process
+        from analysis.stats.gp import fit_gaussian_process
         if args.restarts < 0:
             raise InputError(f"--restarts {args.restarts}: must be >= 0")
         fits = [fit_gaussian_process(frame, r, factors=factors, sidecar=sidecar, kernel=args.kernel,

@@ -1,5 +1,5 @@
 """`seedcal optimize`: numerical optimisation of fitted surfaces with desirability goals
-(`analysis.desirability.optimize`; Design-Expert's "Optimization: numerical").
+(`analysis.stats.desirability.optimize`; Design-Expert's "Optimization: numerical").
 
 Each ``--goal`` names a response and its goal: ``maximize``, ``minimize``, ``target:T`` or
 ``in_range``, then optional ``,low=L,high=U`` (default: the response's observed range, as
@@ -94,7 +94,7 @@ def _pairs(items, option):
 def run(args) -> int:
     import numpy as np
 
-    from analysis.desirability import Goal, optimize
+    from analysis.stats.desirability import Goal, optimize
 
     if args.out:
         check_writable(args.out)

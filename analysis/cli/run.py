@@ -3,17 +3,17 @@
 `seedcal run --design adaptive --dir DIR --factor E=0.01:0.03 ... --target 38.6 --evaluator SPEC`:
 a sequential design toward the target contour (`doe.adaptive`), run batch by batch as a
 campaign through the same store and executor (`doe.adaptive_campaign.run_adaptive_campaign`),
-with a Gaussian-process surrogate (`analysis.gp.gp_surrogate`). Factors are named by the
+with a Gaussian-process surrogate (`analysis.stats.gp.gp_surrogate`). Factors are named by the
 evaluator's parameters (``pairs.seed-304.rolling_friction`` for the DEM) or by the study's
 symbols E, F, G, which stand for their keys as in `seedcal calibrate`
-(`analysis.calibrate_adaptive.evaluator_columns`); the DEM keeps its preset's value for a key
+(`analysis.calibration.adaptive.evaluator_columns`); the DEM keeps its preset's value for a key
 no factor gives.
 
 Resumable: run it again after an interruption (even kill -9) and only the runs not yet
 committed are evaluated (SIGTERM stops it cleanly, exit 143: the runs in flight stay pending); an adaptive campaign replays its recorded batches and goes on. On a
 resume, options left out take the campaign's own values (evaluator, and for an adaptive design
 its factors, target and settings); an option given with another value is refused (exit 2).
-The API is `doe.campaign.run_campaign`; evaluators come from `analysis.evaluators.make_evaluator`.
+The API is `doe.campaign.run_campaign`; evaluators come from `analysis.evaluators.registry.make_evaluator`.
 """
 from __future__ import annotations
 
@@ -77,7 +77,7 @@ def register(subparsers) -> None:
 
 def _handle(args) -> int:
     from analysis.cli._common import Terminated, no_empty_folder_left, sigterm_raises
-    from analysis.evaluators import make_evaluator
+    from analysis.evaluators.registry import make_evaluator
     from doe.campaign import ProgressBar, run_campaign
     from doe.campaign_store import CampaignStore
     from seedcal.errors import InputError
@@ -128,7 +128,7 @@ def _handle(args) -> int:
 
 
 def _adaptive(args, evaluator, progress) -> int:
-    from analysis.calibrate_adaptive import run_adaptive_design
+    from analysis.calibration.adaptive import run_adaptive_design
     from doe.campaign import read_plan_table
     from doe.factors import parse_factor_spec
     from seedcal.jsonio import dumps

@@ -18,9 +18,9 @@ def register(subparsers) -> None:
 def stage_campaigns(directory) -> list[Path]:
     """The campaign folders of a calibration folder's stages (the walls' and drum conditions'
     own campaigns one level further down), in stage order: the stage folders are numbered."""
-    from analysis.calibration_files import STAGE_DIRS
-    from analysis.joint_calibration import JOINT_DIR
-    from analysis.wall_rolling import WALLS_DIR
+    from analysis.calibration.files import STAGE_DIRS
+    from analysis.calibration.joint import JOINT_DIR
+    from analysis.calibration.wall_rolling import WALLS_DIR
     from doe.campaign_store import STORE_NAME
     d = Path(directory)
     found = []
@@ -32,7 +32,7 @@ def stage_campaigns(directory) -> list[Path]:
 def calibration_status(directory) -> dict:
     """Where a calibration folder stands: each stage campaign's status, and whether the
     calibration has finished (its calibration.json written)."""
-    from analysis.calibration_files import CONFIG_NAME, RESULT_NAME
+    from analysis.calibration.files import CONFIG_NAME, RESULT_NAME
     from doe.campaign import campaign_status
     from seedcal.errors import InputError
     d = Path(directory)

@@ -39,7 +39,7 @@ series through the same statistics as the simulated runs (`dem_core.angle_series
    (`dem_core.angle.surface_from_mask` column by column from the wall, then
    `dem_core.angle.fit_surface_line` over the central `central_fraction` of the chord, with its
    outlier rejection), in pixels with the circle's centre as origin, h to the right and u up:
-   the simulation's (h, u) seen from the front (`analysis.render`), so ``direction=+1`` gives a
+   the simulation's (h, u) seen from the front (`analysis.measure.render`), so ``direction=+1`` gives a
    positive angle for a surface rising to the right (a drum turning counter-clockwise in the
    picture).
 5. The series (`measure`): `dem_core.angle_series.analyse_angle_series` (MSER-5 steady state,

@@ -175,11 +175,11 @@ def export_case(config=None, *, calibration: Mapping | None = None, calibration_
     ----------
     config : SimulationConfig, preset name or None (smoke)
     calibration : {configuration key: value}, optional
-        A calibration's chosen settings (`analysis.calibration_files.chosen_settings` of a
+        A calibration's chosen settings (`analysis.calibration.files.chosen_settings` of a
         ``calibration.json``); they override the configuration's.
     calibration_warning : str, optional
         Said in the case's notes and every written file's header: the calibration did not
-        reach its target (`analysis.calibration_files.unreachable_warning`).
+        reach its target (`analysis.calibration.files.unreachable_warning`).
     """
     from dem_core import presets
     from dem_core import simulate as S

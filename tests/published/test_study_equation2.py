@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.surface import PolynomialSurface
+from analysis.stats.surface import PolynomialSurface
 from analysis.reproduce import study_factors
 
 EQ2 = {"Intercept": 46.69, "E": 0.64, "F": 3.74, "E*G": -0.74, "F*G": -1.07, "F^2": -1.52, "G^2": -1.73}

@@ -34,10 +34,10 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from analysis.surface import CompiledSurface
+from analysis.stats.surface import CompiledSurface
 from seedcal.errors import InputError
 from seedcal.provenance import stamp
-from analysis.rsm import back_transform
+from analysis.stats.rsm import back_transform
 
 if TYPE_CHECKING:          # (annotations only: pandas is imported where a frame is built)
     import pandas as pd
@@ -339,7 +339,7 @@ def optimize(fits, goals: Sequence[Goal], fixed=None, bounds=None, n_starts: int
     Parameters
     ----------
     fits : fitted surface or sequence of them
-        One per goal, in the same order, over the same factors (`analysis.rsm` fits, or any
+        One per goal, in the same order, over the same factors (`analysis.stats.rsm` fits, or any
         object with ``factors`` and ``predict(points, alpha)`` giving ``predicted``, ``pi_low``,
         ``pi_high``).
     goals : sequence of Goal

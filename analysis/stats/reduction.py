@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from analysis.rsm import ResponseSurfaceFit
+from analysis.stats.rsm import ResponseSurfaceFit
 from doe.terms import hierarchy_parents, is_hierarchical, term_name
 from seedcal.errors import InputError
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 
 __all__ = ["ReductionResult", "backward_elimination", "forward_selection", "stepwise_selection",
            "select_by_criterion", "information_criteria"]

@@ -20,7 +20,7 @@ it belongs to the same configuration) and ends with the uninterrupted run's resu
 Drum settings held in every run (a drum condition: ``drum.wall``, ``drum.rpm``,
 ``drum.fill_ratio``, any configuration key) come from `with_settings` or spec options with a
 dot (``dem,preset=smoke,drum.wall=ABS``); they are part of the identity, and the wall and joint
-stages (`analysis.wall_rolling`, `analysis.joint_calibration`) set them per condition.
+stages (`analysis.calibration.wall_rolling`, `analysis.calibration.joint`) set them per condition.
 """
 from __future__ import annotations
 

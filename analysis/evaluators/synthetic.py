@@ -2,8 +2,8 @@
 
 For tests and demos of the stages that need drum CONDITIONS (wall material, speed, fill), which
 a fitted surface over the contact parameters cannot know: the wall rolling-friction sweeps of
-the study's section 4.3.6 (`analysis.wall_rolling`) and the joint calibration over several
-drum conditions (`analysis.joint_calibration`). It takes the DEM evaluator's parameter keys
+the study's section 4.3.6 (`analysis.calibration.wall_rolling`) and the joint calibration over several
+drum conditions (`analysis.calibration.joint`). It takes the DEM evaluator's parameter keys
 and drum settings, so the same calls run on ``dem`` unchanged, and answers instantly.
 
 The law is NOT a model of the seed (its numbers are invented, chosen only so that the effects
@@ -29,7 +29,7 @@ design reproduces it exactly (up to rounding) and a test can demand the true par
 ``noise=SD`` adds Gaussian noise [deg] from ``numpy.random.default_rng(run seed)``.
 
 A second, cheaper fidelity with a known bias (``fidelity=low``; the law above is
-``fidelity=high``, the default), for the multi-fidelity design (`analysis.multifidelity`)::
+``fidelity=high``, the default), for the multi-fidelity design (`analysis.stats.cokriging`)::
 
     angle_low = 37 + 0.8 (angle_high - 37) - 3.3 + 5 (mu_s,ss - 0.4)
                 + 250 (mu_r,wall - 0.02) (mu_s,ss - 0.4)                              [deg]
@@ -54,7 +54,7 @@ from typing import Mapping
 
 import numpy as np
 
-from analysis.evaluator_spec import noise_option
+from analysis.evaluators.spec import noise_option
 from seedcal.errors import InputError
 
 __all__ = ["SyntheticDrumEvaluator", "BiasedLowFidelity", "make_synthetic_evaluator", "SETTINGS", "PARAMETERS",
@@ -65,7 +65,7 @@ SETTINGS = {"drum.wall": "304", "drum.rpm": 10.0, "drum.fill_ratio": 0.30}   # d
 PARAMETERS = {**{f"pairs.seed-{w}.rolling_friction": 0.02 for w in WALLS},
               "pairs.seed-seed.static_friction": 0.4, "pairs.seed-seed.rolling_friction": 0.02}
 _STUDY_KEYS = ("pairs.seed-304.rolling_friction", "pairs.seed-seed.static_friction",
-               "pairs.seed-seed.rolling_friction")   # the study's E, F, G (analysis.calibrate)
+               "pairs.seed-seed.rolling_friction")   # the study's E, F, G (analysis.calibration.workflow)
 
 
 def _check_setting(key, value):
@@ -146,7 +146,7 @@ class BiasedLowFidelity:
         self.config = {"evaluator": "biased-low", "law": 1,
                        "base": getattr(base, "config", None) or {"evaluator": spec},
                        "wall_rolling": self.wall_rolling, "static": self.static}
-        self.description = f"the low-fidelity law of analysis/synthetic_evaluator.py applied to {spec} (invented bias)"
+        self.description = f"the low-fidelity law of analysis/evaluators/synthetic.py applied to {spec} (invented bias)"
         self.kind = "synthetic"
 
     def __call__(self, params, seed):
@@ -209,7 +209,7 @@ class SyntheticDrumEvaluator:
         self.config = {"evaluator": "synthetic", "law": 2, "noise_sd": self.noise_sd, "settings": dict(self.settings),
                        "parameters": list(params)}
         self.config.update(extra)   # only when given: campaigns of the plain law keep their hash
-        self.description = ("a synthetic analytic drum law (analysis/synthetic_evaluator.py), NOT a model of the seed"
+        self.description = ("a synthetic analytic drum law (analysis/evaluators/synthetic.py), NOT a model of the seed"
                             + (f", drum {', '.join(f'{k} = {v}' for k, v in self.settings.items())}"
                                if self.settings else ""))
         self.fidelity = {"kind": "synthetic", "preset": None, "offset_vs_reference_deg": None,

@@ -1,7 +1,7 @@
 """ANOVA of a linear model as Design-Expert prints it, and the fit-statistics block.
 
 Everything here works on a model matrix (coded units; one column per parameter, the intercept
-first) and the response, so it is usable on its own; `analysis.rsm` builds the matrix from a
+first) and the response, so it is usable on its own; `analysis.stats.rsm` builds the matrix from a
 results table and calls it.
 
 Definitions (DESIGN.md, "Statistics as Design-Expert prints them"):

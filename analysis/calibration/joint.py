@@ -16,12 +16,12 @@ sensitivities, and together they can determine all of them. `calibrate_joint`:
 2. **Design** (one campaign per condition, ``condition-NN``, resumable): Box-Behnken over the
    free parameters' ranges (3..7 of them; a face-centred central composite for 2), the same
    design run at every condition.
-3. **Fit**: one full quadratic per condition (`analysis.rsm.fit_response_surface`).
+3. **Fit**: one full quadratic per condition (`analysis.stats.rsm.fit_response_surface`).
 4. **Joint inversion**: weighted least squares over the free parameters inside their ranges,
    sum_k ((yhat_k(x) - y_k) / s_k)^2, s_k the condition's measured SD where given (else 1, and
    the residual scatter estimates the common SD); multi-start bounded trust-region
    (`scipy.optimize.least_squares`). Where there are no more conditions than free parameters,
-   the exact intersection of the level sets is also computed by `analysis.inversion.invert`
+   the exact intersection of the level sets is also computed by `analysis.stats.inversion.invert`
    (its joint inversion), with its identifiability verdict.
 5. **Identifiability**: the singular values of the weighted Jacobian of the residuals at the
    estimate in coded units (rank = the number of parameter combinations the conditions
@@ -46,13 +46,13 @@ from scipy.optimize import least_squares
 from scipy.stats import norm, qmc
 from scipy.stats import t as student_t
 
-from analysis.calibration_files import CalibrationIncomplete
-from analysis.inversion import invert
+from analysis.calibration.files import CalibrationIncomplete
+from analysis.stats.inversion import invert
 from analysis.parameters import FreeParameter, split_fixed
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from analysis.study import study_parameters
-from analysis.surface import CompiledSurface
-from analysis.wall_rolling import check_wall_evaluator, condition_evaluator, rolling_key
+from analysis.stats.surface import CompiledSurface
+from analysis.calibration.wall_rolling import check_wall_evaluator, condition_evaluator, rolling_key
 from doe.box_behnken import box_behnken
 from doe.campaign import campaign_folder, campaign_results, run_campaign, run_seed
 from doe.central_composite import central_composite
@@ -359,7 +359,7 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
     n_starts : int
         Starting points of the least-squares search.
     workers, seed, progress :
-        As `analysis.calibrate.calibrate` (progress: ``progress(label) -> callable``).
+        As `analysis.calibration.workflow.calibrate` (progress: ``progress(label) -> callable``).
     """
 
 
@@ -509,7 +509,7 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
             intersection = invert(list(fits), list(map(float, y)), fixed=at_inversion, alpha=alpha,
                                   target_sd=list(s) if weighted else None)
         except InputError as exc:
-            notes.append(f"exact joint inversion (analysis.inversion.invert) not available: {exc}")
+            notes.append(f"exact joint inversion (analysis.stats.inversion.invert) not available: {exc}")
     # the verdict
     cond_no = float(sv[0] / sv[-1]) if len(sv) and sv[-1] > 0 else math.inf
     if rank < d:

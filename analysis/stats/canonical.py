@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from analysis.rsm import ResponseSurfaceFit
+from analysis.stats.rsm import ResponseSurfaceFit
 from seedcal.errors import InputError
 
 __all__ = ["CanonicalAnalysis", "canonical_analysis", "ridge_analysis", "quadratic_form"]

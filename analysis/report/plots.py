@@ -1,7 +1,7 @@
 """Figures of a calibration and of the study reproduced (matplotlib, Agg: no display needed).
 
 Each function returns a `matplotlib.figure.Figure`; `figure_png` turns one into PNG bytes
-(`analysis.report` embeds them as base64). Axes are labelled with the factor's symbol and
+(`analysis.report.writer` embeds them as base64). Axes are labelled with the factor's symbol and
 description, angles in [deg].
 """
 from __future__ import annotations
@@ -331,7 +331,7 @@ def contour_plot(fit, x: str, y: str, others: Mapping[str, float], target: float
     inversion's curve, solutions and a marked point. `box` ((x0, x1), (y0, y1)) zooms into part
     of the design range, widened to keep `mark` inside; the reference point, solutions and
     curve outside the frame are left out, legend entries with them. For a Gaussian process,
-    `band` (an `analysis.gp.ContourBand`) shades the settings whose interval holds the target
+    `band` (an `analysis.stats.gp.ContourBand`) shades the settings whose interval holds the target
     and draws its edges; `runs` (a design's runs: `x`, `y`, ``run``, ``point_type``) marks the
     runs, initial ones as squares, the others numbered in run order."""
     box = _keep_in_box(fit, x, y, box, [mark])

@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis.anova import aliased_columns, pure_error
-from analysis.rsm import ResponseSurfaceFit, block_columns, factor_names, point_keys, response_values
+from analysis.stats.anova import aliased_columns, pure_error
+from analysis.stats.rsm import ResponseSurfaceFit, block_columns, factor_names, point_keys, response_values
 from doe.coding import resolve_coding
 from doe.terms import model_matrix, model_terms
 from seedcal.errors import InputError

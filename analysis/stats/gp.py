@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 from scipy import linalg, stats
 
-from analysis.rsm import factor_names, response_values
+from analysis.stats.rsm import factor_names, response_values
 from doe.coding import coded_points, resolve_coding
 from doe.factors import Factor, as_jsonable_factors
 from seedcal.errors import InputError
@@ -270,7 +270,7 @@ class GaussianProcessFit:
     def surface_evaluator(self, free: Sequence[str], fixed: Mapping[str, float]):
         """The posterior mean as a function of the `free` factors' natural values, the others held
         at `fixed` (natural units): an object with ``value(X)`` and ``grad(X)`` over (n, len(free))
-        arrays, the interface `analysis.inversion` traces level sets with."""
+        arrays, the interface `analysis.stats.inversion` traces level sets with."""
         return PosteriorSurface(self, free, fixed)
 
     # -- statistics -------------------------------------------------------------------------------
@@ -351,7 +351,7 @@ class GaussianProcessFit:
 class PosteriorSurface:
     """Posterior mean over the free factors in natural units (value and gradient), for any fit
     with ``factors``, ``posterior_mean(Z)`` and ``mean_gradient(Z)`` in coded units (a GP, a
-    multi-fidelity fit): what `analysis.inversion.invert` walks."""
+    multi-fidelity fit): what `analysis.stats.inversion.invert` walks."""
 
     def __init__(self, fit: GaussianProcessFit, free, fixed):
         self.fit = fit
@@ -584,11 +584,11 @@ def contour_band(fit: GaussianProcessFit, target: float, fixed: Mapping[str, flo
     The band is the set of settings whose `interval` (``pi``: a new run's predictive interval,
     ``ci``: the mean response's credible interval) contains the target; its edges are the
     contours where the interval's ends equal the target (traced with contourpy on a `grid` x
-    `grid` grid of the box, as `analysis.inversion` traces the contour).
+    `grid` grid of the box, as `analysis.stats.inversion` traces the contour).
     """
     import contourpy
     if not isinstance(fit, GaussianProcessFit):
-        raise InputError("contour_band: needs a GaussianProcessFit (analysis.gp.fit_gaussian_process)")
+        raise InputError("contour_band: needs a GaussianProcessFit (analysis.stats.gp.fit_gaussian_process)")
     if interval not in ("pi", "ci"):
         raise InputError(f"interval: 'pi' or 'ci', got {interval!r}")
     if not (isinstance(alpha, (int, float)) and 0 < alpha < 1):

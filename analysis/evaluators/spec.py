@@ -1,4 +1,4 @@
-"""The options of an evaluator's text form, ``KIND[:ARG][,key=value...]`` (`analysis.evaluators`),
+"""The options of an evaluator's text form, ``KIND[:ARG][,key=value...]`` (`analysis.evaluators.registry`),
 that more than one kind takes."""
 from __future__ import annotations
 

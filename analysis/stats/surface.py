@@ -7,7 +7,7 @@
   as a sum of monomials in natural units, with its gradient; the inversion's and the
   desirability's searches run on it, so they build no DataFrame per step.
 - `SurfaceEvaluator`: a ``seedcal fit --json`` surface as a campaign evaluator
-  (``--evaluator surface:FIT.json[,noise=SD][,delay=S]``, `analysis.evaluators`).
+  (``--evaluator surface:FIT.json[,noise=SD][,delay=S]``, `analysis.evaluators.registry`).
 """
 from __future__ import annotations
 

@@ -14,19 +14,19 @@ The study's section 4.3, run unattended through any evaluator (`doe.campaign`):
 3. **Design** (``2_design``): Box-Behnken (Design-Expert's 5 centre points for 3 factors) or
    a face-centred central composite design over the narrowed ranges; or (``design="adaptive"``)
    a sequential design toward the target, fitted by a Gaussian process and inverted, in place
-   of steps 3-5 (`analysis.calibrate_adaptive`).
+   of steps 3-5 (`analysis.calibration.adaptive`).
 4. **Fit**: the full quadratic (the model Table 10 analyses), Design-Expert's ANOVA and fit
    statistics, the fit summary, backward elimination (alpha out 0.1, hierarchical),
-   diagnostics, Box-Cox and canonical analysis (`analysis.rsm` and friends).
+   diagnostics, Box-Cox and canonical analysis (`analysis.stats.rsm` and friends).
 5. **Inversion** of the full quadratic to the target (default: the study's 38.6 deg at
    10 r/min, 304, 30 %, from ``seedcal.data`` target_angle; fixed factors as the study's
    Equation 3: seed-seed rolling friction G = 0.01) with the whole solution set and the
-   identifiability verdict (`analysis.inversion.invert`). The best-ranked solution is the
+   identifiability verdict (`analysis.stats.inversion.invert`). The best-ranked solution is the
    point validated; every point of the solution curve fits the target equally well.
 6. **Validation** (``3_validation``): `validation_repeats` runs (>= 3, default the study's 5)
    at the chosen parameters, each with its own seed (packing), compared with the target: mean,
    standard deviation, relative error (the study: 39.1 deg against 38.6, "less than 1.5 %").
-7. **Report**: ``report.html`` (`analysis.report`), and ``calibration.json``.
+7. **Report**: ``report.html`` (`analysis.report.writer`), and ``calibration.json``.
 
 Every stage is a campaign with its own SQLite store, so an interrupted calibration (even
 ``kill -9``) resumes where it stopped: run the same call again. The stage-1/2 settings are
@@ -61,19 +61,19 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from analysis.calibrate_adaptive import adaptive_options, adaptive_stages
-from analysis.calibration_defaults import (DEFAULT_EVALUATOR, DEFAULT_EVALUATOR_REASON, DEFAULT_IF_UNREACHABLE,
+from analysis.calibration.adaptive import adaptive_options, adaptive_stages
+from analysis.calibration.defaults import (DEFAULT_EVALUATOR, DEFAULT_EVALUATOR_REASON, DEFAULT_IF_UNREACHABLE,
                                            IF_UNREACHABLE, default_workers)
-from analysis.calibration_files import CONFIG_NAME, REPORT_NAME, RESULT_NAME, STAGE_DIRS, CalibrationIncomplete
-from analysis.canonical import canonical_analysis
-from analysis.diagnostics import box_cox, diagnostics
-from analysis.evaluators import make_evaluator
-from analysis.fit_summary import fit_summary
-from analysis.inversion import invert
+from analysis.calibration.files import CONFIG_NAME, REPORT_NAME, RESULT_NAME, STAGE_DIRS, CalibrationIncomplete
+from analysis.stats.canonical import canonical_analysis
+from analysis.stats.diagnostics import box_cox, diagnostics
+from analysis.evaluators.registry import make_evaluator
+from analysis.stats.fit_summary import fit_summary
+from analysis.stats.inversion import invert
 from analysis.parameters import FreeParameter, evaluator_domain, resolve_names, split_fixed
-from analysis.reduction import backward_elimination
-from analysis.report import answer_lines, write_calibration_report
-from analysis.rsm import fit_response_surface
+from analysis.stats.reduction import backward_elimination
+from analysis.report.writer import answer_lines, write_calibration_report
+from analysis.stats.rsm import fit_response_surface
 from analysis.study import study_fixed, study_parameters, study_target
 from doe.box_behnken import box_behnken
 from doe.campaign import campaign_folder, campaign_results, campaign_status, run_campaign, run_seed
@@ -408,7 +408,7 @@ def _check_config(directory: Path, config: dict) -> None:
 
 
 def default_evaluator():
-    """`DEFAULT_EVALUATOR` built (`analysis.evaluators.make_evaluator`)."""
+    """`DEFAULT_EVALUATOR` built (`analysis.evaluators.registry.make_evaluator`)."""
     return make_evaluator(DEFAULT_EVALUATOR)
 
 
@@ -445,9 +445,9 @@ def calibrate(directory: str | os.PathLike, evaluator: Callable | None = None, *
     design : {"box_behnken", "central_composite", "adaptive"}
         The response-surface design over the narrowed ranges (CCD face-centred: its axial
         points stay inside the screened levels); ``adaptive``: a sequential design toward the
-        target, fitted by a Gaussian process (`analysis.calibrate_adaptive`).
+        target, fitted by a Gaussian process (`analysis.calibration.adaptive`).
     adaptive : dict, optional
-        Settings of the adaptive design (`analysis.calibrate_adaptive.ADAPTIVE_DEFAULTS`).
+        Settings of the adaptive design (`analysis.calibration.adaptive.ADAPTIVE_DEFAULTS`).
     window : int
         Consecutive screening levels kept per factor (>= 2; default 3).
     validation_repeats : int, optional

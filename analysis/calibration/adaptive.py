@@ -1,11 +1,11 @@
-"""The design, fit and inversion stages of ``calibrate(design="adaptive")`` (`analysis.calibrate`).
+"""The design, fit and inversion stages of ``calibrate(design="adaptive")`` (`analysis.calibration.workflow`).
 
 Instead of a Box-Behnken over the narrowed ranges, the design stage (folder ``2_design``) is an
 adaptive campaign (`doe.adaptive_campaign`): a Latin hypercube, then batches placed where the
 target contour is least certain, with the factors fixed at the inversion held at their values
 in every run (the study's G = 0.01: the design looks for the E-F curve of Equation 3 directly).
-The fit is a Gaussian process (`analysis.gp`) over the free factors, inverted to the target
-(`analysis.inversion.invert`, which takes a GP); the validation stage is the calibration's own.
+The fit is a Gaussian process (`analysis.stats.gp`) over the free factors, inverted to the target
+(`analysis.stats.inversion.invert`, which takes a GP); the validation stage is the calibration's own.
 
 Settings (``adaptive`` of `calibrate`, all optional): ``budget`` (runs, default 17: the
 Box-Behnken's count for three factors, so the two designs cost the same), ``batch_size``
@@ -19,9 +19,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
-from analysis.calibration_files import STAGE_DIRS, CalibrationIncomplete
-from analysis.gp import fit_gaussian_process, gp_surrogate
-from analysis.inversion import invert
+from analysis.calibration.files import STAGE_DIRS, CalibrationIncomplete
+from analysis.stats.gp import fit_gaussian_process, gp_surrogate
+from analysis.stats.inversion import invert
 from analysis.parameters import resolve_names
 from analysis.study import study_parameters
 from doe.adaptive_campaign import run_adaptive_campaign, stored_settings
@@ -76,7 +76,7 @@ class _Named:
 
 
 def evaluator_columns(names, evaluator):
-    """The evaluator's parameter for each factor name, as `analysis.calibrate.calibrate` maps its
+    """The evaluator's parameter for each factor name, as `analysis.calibration.workflow.calibrate` maps its
     free parameters (the same function, `analysis.parameters.resolve_names`).
 
     A name the evaluator takes is passed as it is (a configuration key such as
@@ -181,7 +181,7 @@ def run_adaptive_design(directory, evaluator, *, factors=None, target: float | N
                         n_restarts: int | None = None, seed: int | None = None, workers: int = 1, dask=None,
                         retry_failed: bool = False, progress=None):
     """Start or resume an adaptive design toward `target` in `directory` with a GP surrogate
-    (`doe.adaptive_campaign.run_adaptive_campaign`, `analysis.gp.gp_surrogate`).
+    (`doe.adaptive_campaign.run_adaptive_campaign`, `analysis.stats.gp.gp_surrogate`).
 
     Every setting left None takes the campaign's stored value when `directory` holds one (a
     resume), else `RUN_ADAPTIVE_DEFAULTS`; a setting given with another value than the stored one

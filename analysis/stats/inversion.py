@@ -5,7 +5,7 @@ this response?" the way a calibration needs it answered:
 
 - whether the target is reachable inside the bounds (the predicted range over the box);
 - ranked solutions from a multi-start desirability search with goal "target"
-  (`analysis.desirability`, Design-Expert's numerical optimization), each projected exactly
+  (`analysis.stats.desirability`, Design-Expert's numerical optimization), each projected exactly
   onto the target level set, with its predicted value, confidence and prediction intervals;
 - the whole solution set: for one free factor the roots, for two the target contour (traced on
   a grid with contourpy, matplotlib's contour generator, then every vertex refined onto the
@@ -22,10 +22,10 @@ this response?" the way a calibration needs it answered:
 A "fit" is any object with ``factors`` (doe.Factor), ``terms`` (doe.terms tuples or names),
 ``params_coded`` (coefficients by model-matrix column) and ``predict(points, alpha)``
 (natural-unit DataFrame -> predicted, se_fit, ci_low, ci_high, pi_low, pi_high), as
-`analysis.rsm.fit_response_surface` returns; `PolynomialSurface` wraps a published equation
+`analysis.stats.rsm.fit_response_surface` returns; `PolynomialSurface` wraps a published equation
 (coefficients only, so no intervals). The search itself runs on a compiled polynomial
-(`analysis.surface.CompiledSurface`), so it does not build DataFrames per step. A non-polynomial surface (e.g.
-`analysis.gp.GaussianProcessFit`) instead of ``terms``/``params_coded`` provides
+(`analysis.stats.surface.CompiledSurface`), so it does not build DataFrames per step. A non-polynomial surface (e.g.
+`analysis.stats.gp.GaussianProcessFit`) instead of ``terms``/``params_coded`` provides
 ``surface_evaluator(free, fixed)``: an object with ``value(X)`` and ``grad(X)`` over the free
 factors' natural values, used in place of `CompiledSurface`.
 """
@@ -40,8 +40,8 @@ import pandas as pd
 from scipy.optimize import brentq, minimize
 from scipy.stats import norm, qmc
 
-from analysis.desirability import Goal, individual_desirability, maximize_desirability
-from analysis.surface import CompiledSurface, PolynomialSurface
+from analysis.stats.desirability import Goal, individual_desirability, maximize_desirability
+from analysis.stats.surface import CompiledSurface, PolynomialSurface
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
@@ -495,7 +495,7 @@ def invert(fit, target, fixed: Mapping[str, Any] | None = None, bounds: Mapping[
     Parameters
     ----------
     fit : fitted surface or sequence of them
-        `analysis.rsm.fit_response_surface` results (or `PolynomialSurface`); several fits
+        `analysis.stats.rsm.fit_response_surface` results (or `PolynomialSurface`); several fits
         (same factors) are inverted jointly, one target each.
     target : float, sequence of float, or {response: float}
         Target value(s) [response units], e.g. the physical dynamic angle of repose 38.6 [deg].

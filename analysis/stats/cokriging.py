@@ -8,14 +8,14 @@ Int. J. Uncertainty Quantification 4:365-386):
     f_high(z) = rho * f_low(z) + beta + delta(z),
 
 z the coded factors (-1..+1), f_low a Gaussian process fitted to the low runs alone
-(`analysis.gp.fit_gaussian_process`: anisotropic Matern 5/2, maximum likelihood), rho a
+(`analysis.stats.gp.fit_gaussian_process`: anisotropic Matern 5/2, maximum likelihood), rho a
 constant scale, beta a constant and delta ~ GP(0, s_d^2 k(z, z')) with white noise (the high
 fidelity's own scatter): the bias of the cheap model, a function of the factors.
 
 Two steps (Le Gratiet & Garnier's recursive scheme):
 
 1. the low GP by maximum marginal likelihood on the low runs alone (scikit-learn's
-   `GaussianProcessRegressor`, as `analysis.gp`);
+   `GaussianProcessRegressor`, as `analysis.stats.gp`);
 2. the high runs given the low GP's mean m_low there: rho and beta are linear coefficients of
    the regressors (m_low(z), 1) with Gaussian priors, rho ~ N(1, `rho_prior_sd`^2) (the cheap
    model responds to the factors as the expensive one does, within a factor of about two by
@@ -44,7 +44,7 @@ plus E[rho^2] s_low(z)^2; a new high run adds the noise variance. The hyperparam
 plugged in at their maximum-likelihood values (the notes say so). The bias surface (high minus
 low) is (rho - 1) m_low + beta + m_delta.
 
-The fit is a surface `analysis.inversion.invert` takes (``factors``, ``predict``,
+The fit is a surface `analysis.stats.inversion.invert` takes (``factors``, ``predict``,
 ``surface_evaluator``), so the inversion to a target at the high fidelity gives the solution
 set and uncertainty band as for the quadratic and the single-fidelity GP.
 `compare_surrogates` cross-validates it (leave-one-out over the high runs, the low runs kept)
@@ -59,17 +59,17 @@ import numpy as np
 import pandas as pd
 from scipy import linalg, optimize, stats
 
-from analysis.gp import PosteriorSurface, correlation, correlation_grad, fit_gaussian_process
-from analysis.rsm import response_values
+from analysis.stats.gp import PosteriorSurface, correlation, correlation_grad, fit_gaussian_process
+from analysis.stats.rsm import response_values
 from doe.coding import coded_points
 from doe.factors import Factor, as_jsonable_factors
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
-from analysis.cross_validation import cross_validate
-from analysis.gp import fit_gaussian_process as fit_gp
-from analysis.rsm import fit_response_surface
+from analysis.stats.cross_validation import cross_validate
+from analysis.stats.gp import fit_gaussian_process as fit_gp
+from analysis.stats.rsm import fit_response_surface
 
 __all__ = ["fit_multifidelity", "MultiFidelityFit", "compare_surrogates", "SurrogateComparison",
            "multifidelity_surrogate", "FIDELITIES", "DELTA_KERNELS"]
@@ -152,7 +152,7 @@ class MultiFidelityFit(SummaryMixin):
     response : str
     factors : tuple of Factor
         The coding (low/high are the natural values coded -1/+1).
-    low_fit : analysis.gp.GaussianProcessFit
+    low_fit : analysis.stats.gp.GaussianProcessFit
         The low fidelity's GP (its own results object).
     rho : float
         Scale of the low fidelity in the high one [-].
@@ -279,7 +279,7 @@ class MultiFidelityFit(SummaryMixin):
 
     def surface_evaluator(self, free: Sequence[str], fixed: Mapping[str, float]):
         """The high fidelity's posterior mean over the `free` factors (natural units), the
-        others at `fixed`: ``value(X)``, ``grad(X)`` as `analysis.inversion` needs."""
+        others at `fixed`: ``value(X)``, ``grad(X)`` as `analysis.stats.inversion` needs."""
         return PosteriorSurface(self, free, fixed)
 
     # -- cross-validation ---------------------------------------------------------------------
@@ -380,7 +380,7 @@ def fit_multifidelity(data: pd.DataFrame, response: str, factors: Sequence[Facto
     factors : sequence of Factor
         Numeric factors and their coding (the same for both fidelities).
     kernel : str
-        The low GP's correlation (`analysis.gp.KERNELS`); delta's is Matern 5/2.
+        The low GP's correlation (`analysis.stats.gp.KERNELS`); delta's is Matern 5/2.
     delta_kernel : {"isotropic", "anisotropic"}
     n_restarts, seed : int
         Restarts of the likelihood optimisers (from seeded random starts) and their seed.

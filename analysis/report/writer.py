@@ -26,16 +26,16 @@ from typing import Iterable
 import numpy as np
 import pandas as pd
 
-from analysis import plots
-from analysis.calibration_files import STAGE_DIRS
-from analysis.cross_validation import cross_validate
-from analysis.diagnostics import box_cox
-from analysis.gp import contour_band
-from analysis.joint_calibration import JOINT_DIR, load_joint
+from analysis.report import plots
+from analysis.calibration.files import STAGE_DIRS
+from analysis.stats.cross_validation import cross_validate
+from analysis.stats.diagnostics import box_cox
+from analysis.stats.gp import contour_band
+from analysis.calibration.joint import JOINT_DIR, load_joint
 from analysis.reproduce import study_factors
-from analysis.rsm import fit_response_surface
+from analysis.stats.rsm import fit_response_surface
 from analysis.study import study_table9
-from analysis.wall_rolling import WALLS_DIR, load_walls
+from analysis.calibration.wall_rolling import WALLS_DIR, load_walls
 from seedcal import __version__
 from seedcal import data as sdata
 from seedcal.atomic import write_text
@@ -137,7 +137,7 @@ def _kv(d: dict, fmt: str = ".5g") -> str:
 
 
 def _img(fig, alt: str) -> str:
-    from analysis.plots import figure_base64
+    from analysis.report.plots import figure_base64
     return f'<div class="fig"><img alt="{_e(alt)}" src="data:image/png;base64,{figure_base64(fig)}"></div>'
 
 
@@ -711,7 +711,7 @@ def _validation_html(r, t, v, rel, claim, plots) -> str:
 
 
 def _regime_map_html(r, STAGE_DIRS) -> str:
-    """The regime map (`analysis.plots.regime_map_plot`) at the calibration's target with every
+    """The regime map (`analysis.report.plots.regime_map_plot`) at the calibration's target with every
     DEM run of its stages at its settled fill and wall friction; empty without DEM runs."""
     pts = []
     for d in STAGE_DIRS.values():

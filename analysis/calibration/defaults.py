@@ -1,5 +1,5 @@
-"""The defaults of `analysis.calibrate.calibrate` and of ``seedcal calibrate`` (one set, read by
-both; kept apart from analysis.calibrate so that the command line reads them without loading
+"""The defaults of `analysis.calibration.workflow.calibrate` and of ``seedcal calibrate`` (one set, read by
+both; kept apart from analysis.calibration.workflow so that the command line reads them without loading
 the statistics).
 
 Why the DEM on smoke: the study's workflow on the built-in DEM in one command, within minutes on

@@ -30,14 +30,14 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from analysis.rsm import fit_response_surface, response_values
+from analysis.stats.rsm import fit_response_surface, response_values
 from doe.factors import Factor
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
 from seedcal.results import SummaryMixin
-from analysis.gp import fit_gaussian_process
-from analysis.reduction import backward_elimination
+from analysis.stats.gp import fit_gaussian_process
+from analysis.stats.reduction import backward_elimination
 
 __all__ = ["cross_validate", "CrossValidationResult", "choose_surrogate", "SurrogateChoice", "MODELS"]
 
@@ -166,7 +166,7 @@ def cross_validate(data: pd.DataFrame, response: str, factors: Sequence[Factor],
     alpha_out : float
         Alpha out of the backward elimination.
     gp_options : mapping, optional
-        Keyword arguments for `analysis.gp.fit_gaussian_process` (kernel, n_restarts, ...);
+        Keyword arguments for `analysis.stats.gp.fit_gaussian_process` (kernel, n_restarts, ...);
         default 2 restarts.
 
     Returns

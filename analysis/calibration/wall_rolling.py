@@ -5,7 +5,7 @@ the rolling friction between seed and Q235 steel, and between seed and ABS, each
 that wall, and read off the value at which the simulated dynamic angle meets the physical one
 for that wall (0.011 for Q235, 0.010 for ABS; the angles are only in its Figure 13).
 `calibrate_wall_rolling` does this through any evaluator that can set the drum's wall
-(``drum.wall``; the DEM, or the synthetic law of `analysis.synthetic_evaluator` for tests):
+(``drum.wall``; the DEM, or the synthetic law of `analysis.evaluators.synthetic` for tests):
 
 1. **Fixed parameters**: the calibrated set of a finished calibration folder
    (``calibration.json``: its chosen free parameters and constants), else the study's values
@@ -48,7 +48,7 @@ import pandas as pd
 from scipy.optimize import brentq
 from scipy.stats import t as student_t
 
-from analysis.calibration_files import CalibrationIncomplete, load_calibration
+from analysis.calibration.files import CalibrationIncomplete, load_calibration
 from doe.campaign import campaign_folder, campaign_results, run_campaign, run_seed
 from seedcal import data as sdata
 from seedcal.errors import InputError
@@ -63,7 +63,7 @@ WALLS_NAME = "walls.json"
 WALLS_DIR = "4_walls"   # the stage's folder inside a calibration folder (CLI, report)
 METHODS = ("linear", "quadratic", "interpolate")
 DEFAULT_WALLS = ("Q235", "ABS")
-_SEED_KEY = 4000  # stage key of the wall campaigns' seeds (analysis.calibrate uses 1001..1003)
+_SEED_KEY = 4000  # stage key of the wall campaigns' seeds (analysis.calibration.workflow uses 1001..1003)
 
 
 def rolling_key(wall: str) -> str:

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.rsm import ResponseSurfaceFit
+from analysis.stats.rsm import ResponseSurfaceFit
 from seedcal.errors import InputError
 
 __all__ = ["Diagnostics", "diagnostics", "BoxCox", "box_cox"]

@@ -5,8 +5,8 @@ single-factor screening at the high fidelity; the sequential design across fidel
 (`doe.multifidelity_campaign`) covers the screening box (the lowest to the highest screening
 level of each free parameter, data/single_factor_levels.toml) with the factors fixed at the
 inversion held in every run (default the study's G = 0.01), then the co-kriging
-(`analysis.multifidelity`) is fitted to all runs and inverted to the target at the high
-fidelity (`analysis.inversion.invert`: solution set, identifiability, uncertainty band), and its
+(`analysis.stats.cokriging`) is fitted to all runs and inverted to the target at the high
+fidelity (`analysis.stats.inversion.invert`: solution set, identifiability, uncertainty band), and its
 leave-one-out over the high runs reported against the single-fidelity GP and the quadratic.
 
 Folder: ``DIR/2_design`` is the campaign (resumable: rerun the same command), ``DIR/calibration.json``
@@ -14,7 +14,7 @@ the result. No validation runs: each would be a high run (the design's own high 
 cross-validation stand in); validate the chosen point with ``seedcal run`` if the budget allows.
 
 Default low fidelity for a high-fidelity evaluator: the DEM's ``smoke`` preset for ``dem``, the
-synthetic law's ``fidelity=low`` for ``synthetic``, `analysis.synthetic_evaluator.BiasedLowFidelity`
+synthetic law's ``fidelity=low`` for ``synthetic``, `analysis.evaluators.synthetic.BiasedLowFidelity`
 (an invented bias) for any other (the study's surface); ``--low-fidelity SPEC`` names another.
 CPU seconds per run: the evaluators' ``cpu_cost_s`` (``synthetic,cost_s=S``) or
 ``--fidelity-cost low=S --fidelity-cost high=S``.
@@ -31,14 +31,14 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from analysis.calibrate_adaptive import RenamedEvaluator, evaluator_columns
-from analysis.calibration_files import CalibrationIncomplete
-from analysis.evaluators import make_evaluator
-from analysis.inversion import invert
-from analysis.multifidelity import compare_surrogates, fit_multifidelity, multifidelity_surrogate
+from analysis.calibration.adaptive import RenamedEvaluator, evaluator_columns
+from analysis.calibration.files import CalibrationIncomplete
+from analysis.evaluators.registry import make_evaluator
+from analysis.stats.inversion import invert
+from analysis.stats.cokriging import compare_surrogates, fit_multifidelity, multifidelity_surrogate
 from analysis.parameters import FreeParameter
 from analysis.study import study_fixed, study_parameters, study_target
-from analysis.synthetic_evaluator import BiasedLowFidelity
+from analysis.evaluators.synthetic import BiasedLowFidelity
 from doe.campaign import campaign_folder, run_seed
 from doe.factors import Factor
 from doe.multifidelity_campaign import choose_next_run, run_multifidelity_campaign
@@ -71,9 +71,9 @@ class MultiFidelityCalibration(SummaryMixin):
     fixed : dict
         Held in every run and at the inversion [natural units].
     design : doe.multifidelity_campaign.MultiFidelityDesign
-    fit : analysis.multifidelity.MultiFidelityFit
-    inversion : analysis.inversion.InversionResult
-    comparison : analysis.multifidelity.SurrogateComparison
+    fit : analysis.stats.cokriging.MultiFidelityFit
+    inversion : analysis.stats.inversion.InversionResult
+    comparison : analysis.stats.cokriging.SurrogateComparison
     chosen : dict
         The best-ranked solution (or the closest achievable point) [natural units].
     notes : tuple of str
@@ -150,7 +150,7 @@ def calibrate_multifidelity(directory: str | os.PathLike, high: Callable, low: C
     parameters : sequence of analysis.parameters.FreeParameter, optional
         Default the study's E, F, G.
     target, target_sd, fixed, response, alpha, seed, workers :
-        As in `analysis.calibrate.calibrate` (target default the study's 38.6 deg; fixed default
+        As in `analysis.calibration.workflow.calibrate` (target default the study's 38.6 deg; fixed default
         the study's G = 0.01).
     tolerance, max_high :
         As in `doe.multifidelity_campaign.run_multifidelity_campaign` (max_high default 5).
@@ -223,7 +223,7 @@ def calibrate_multifidelity(directory: str | os.PathLike, high: Callable, low: C
 
 
 # ----------------------------------------------------------------------------------------------
-# report: the fidelities side by side (for analysis.report to include)
+# report: the fidelities side by side (for analysis.report.writer to include)
 # ----------------------------------------------------------------------------------------------
 def next_run(result: MultiFidelityCalibration) -> dict | None:
     """Where the design's criterion would put the next run after the last fit: ``{fidelity,
@@ -250,11 +250,11 @@ def next_run(result: MultiFidelityCalibration) -> dict | None:
 
 def fidelity_section_html(result: MultiFidelityCalibration, n: int = 61) -> str:
     """An HTML section showing the fidelities side by side: each fidelity's runs (table and map),
-    the bias surface high - low, and where the next run would go. For `analysis.report` to
+    the bias surface high - low, and where the next run would go. For `analysis.report.writer` to
     include in a calibration's report; self-contained (a base64 PNG, no scripts)."""
     import html
 
-    from analysis.plots import subplots, figure_base64
+    from analysis.report.plots import subplots, figure_base64
 
     d, fit = result.design, result.fit
     free = [f for f in result.factors if f.name not in result.fixed]

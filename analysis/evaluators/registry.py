@@ -8,9 +8,9 @@
   noise of that standard deviation [response units], drawn from ``numpy.random.default_rng(seed)``
   with the run's own seed, so replicated points scatter and every run is reproducible;
   ``delay=S`` sleeps S seconds per run (to emulate a slow evaluator in tests and demos).
-- ``dem[,preset=NAME][,config=FILE.toml][,drum.KEY=VALUE]``: the DEM drum (`analysis.dem_evaluator`).
+- ``dem[,preset=NAME][,config=FILE.toml][,drum.KEY=VALUE]``: the DEM drum (`analysis.evaluators.dem`).
 - ``synthetic[,noise=SD][,drum.KEY=VALUE]``: an invented analytic drum law that knows walls,
-  speeds and fills, for tests and demos of the wall and joint stages (`analysis.synthetic_evaluator`).
+  speeds and fills, for tests and demos of the wall and joint stages (`analysis.evaluators.synthetic`).
 
 `make_evaluator(spec)` builds one from its text; `register_evaluator` adds kinds.
 """
@@ -19,8 +19,8 @@ from __future__ import annotations
 import re
 from typing import Callable
 
-from analysis.surface import SurfaceEvaluator
-from analysis.synthetic_evaluator import make_synthetic_evaluator
+from analysis.stats.surface import SurfaceEvaluator
+from analysis.evaluators.synthetic import make_synthetic_evaluator
 from seedcal.errors import InputError
 
 __all__ = ["make_evaluator", "register_evaluator", "evaluator_kinds"]
@@ -45,7 +45,7 @@ def _make_surface(arg: str, options: dict) -> SurfaceEvaluator:
 
 def _make_dem(arg: str, options: dict):
     # imported when a spec names the DEM: it loads Numba and the kernels, which nothing else here needs
-    from analysis.dem_evaluator import make_dem_evaluator
+    from analysis.evaluators.dem import make_dem_evaluator
     return make_dem_evaluator(arg, options)
 
 

@@ -1,7 +1,7 @@
 """Response-surface fits: `fit_response_surface` and its results object.
 
 The model is fitted in coded units (DESIGN.md: the coded design is the master copy) with
-statsmodels OLS; the ANOVA and fit statistics are Design-Expert's (`analysis.anova`); the
+statsmodels OLS; the ANOVA and fit statistics are Design-Expert's (`analysis.stats.anova`); the
 actual-unit equation is the coded polynomial expanded exactly (x_coded = (x - centre) /
 half_range), not a refit, so both equations give the same predictions to rounding.
 
@@ -31,7 +31,7 @@ import pandas as pd
 import statsmodels.api as sm
 from scipy import stats
 
-from analysis.anova import (AnovaResult, aliased_columns, anova_table,
+from analysis.stats.anova import (AnovaResult, aliased_columns, anova_table,
                             fit_statistics, format_anova, model_adequacy)
 from doe.coding import resolve_coding
 from doe.factors import Factor, as_jsonable_factors
@@ -168,7 +168,7 @@ class ResponseSurfaceFit:
         std_dev, mean, cv_percent, r2, adj_r2, pred_r2, press, adeq_precision (None where
         undefined, with a note).
     adequacy : dict
-        The model's adequacy in words by Design-Expert's rules (`analysis.anova.model_adequacy`):
+        The model's adequacy in words by Design-Expert's rules (`analysis.stats.anova.model_adequacy`):
         adequate (bool or None), verdict, checks.
     mse : float or None
         Residual mean square [response units^2]; None for a saturated model.
