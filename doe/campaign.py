@@ -40,7 +40,6 @@ import multiprocessing
 import os
 import shutil
 import sqlite3
-import sys
 import time
 import traceback
 from dataclasses import dataclass
@@ -62,7 +61,7 @@ from doe.plan import Plan
 from doe.factors import Factor
 
 __all__ = ["run_seed", "run_dir_of", "read_plan_table", "run_campaign", "campaign_status", "campaign_results",
-           "CampaignRun", "CampaignStatus", "CampaignResults", "ProgressBar", "PlanInputs", "prepare_plan",
+           "CampaignRun", "CampaignStatus", "CampaignResults", "PlanInputs", "prepare_plan",
            "campaign_folder", "open_campaign", "execute_pending", "WorkerPools"]
 
 DEFAULT_SEED = 0
@@ -290,29 +289,6 @@ class CampaignRun(SummaryMixin):
                 + (f", {self.retried} failed runs retried" if self.retried else "")
                 + (f", {self.skipped_failed} failed runs not retried" if self.skipped_failed else "") + ")")
         return head + "\n" + self.status.summary() + "".join(f"\n  note: {n}" for n in self.notes)
-
-
-# ---------------------------------------------------------------------------------- progress
-
-class ProgressBar:
-    """A one-line progress bar across runs on a terminal stream (stderr by default)."""
-
-    def __init__(self, total: int, stream=None, width: int = 30):
-        self.total, self.width = max(int(total), 0), width
-        self.stream = stream if stream is not None else sys.stderr
-        self.t0 = time.monotonic()
-
-    def __call__(self, finished: int, failed: int) -> None:
-        frac = finished / self.total if self.total else 1.0
-        n = int(round(frac * self.width))
-        elapsed = time.monotonic() - self.t0
-        eta = elapsed / finished * (self.total - finished) if finished else float("nan")
-        eta_s = f", eta {eta:.0f} s" if math.isfinite(eta) and finished < self.total else ""
-        self.stream.write(f"\r[{'#' * n}{'.' * (self.width - n)}] {finished}/{self.total} runs"
-                          f"{f', {failed} failed' if failed else ''}, {elapsed:.0f} s{eta_s}  ")
-        if finished >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
 
 
 # ---------------------------------------------------------------------------------- evaluation
@@ -587,7 +563,7 @@ def run_campaign(plan, directory: str | os.PathLike, evaluator: Callable, *, wor
     retry_failed : bool
         Also re-run runs that failed before (their previous error is overwritten).
     progress : callable, optional
-        ``progress(finished, failed)`` after each committed run (e.g. a `ProgressBar`).
+        ``progress(finished, failed)`` after each committed run (e.g. a stage of `seedcal.progress.RunProgress`).
     dask : str or distributed.Client, optional
         Evaluate on a Dask distributed cluster (scheduler address or client) instead of local
         workers; this process still writes the store.

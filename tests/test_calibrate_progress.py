@@ -1,6 +1,7 @@
 """What `seedcal calibrate` says while it runs (issue 25, item 2): its banner before the first
 run, progress lines with the overall count and ETA when stderr is not a terminal (a log), and
-`seedcal status` on a calibration folder. The reporter is `seedcal.progress.RunProgress`."""
+`seedcal status` on a calibration folder. The reporter is `seedcal.progress.RunProgress` (its
+terminal-or-log logic shared with `SimulationProgress`, tests/test_simulate.py)."""
 from __future__ import annotations
 
 import io
@@ -79,7 +80,24 @@ def test_a_terminal_gets_one_redrawn_bar():
     st(2, 0)
     text = buf.getvalue()
     assert text.count("\r") == 2 and text.endswith("\n") and text.count("\n") == 1
-    assert "overall 2/2 runs" in text
+    # half done after 1 s: half the bar, the stage's count, the overall one and the ETA's clock time
+    assert text.startswith("\r[" + "#" * 15 + "." * 15 + "] s 1/2 runs, overall 1/2 runs, 1 s elapsed, "
+                           "overall ETA 1 s (")
+    assert text.endswith("\r[" + "#" * 30 + "] s 2/2 runs, overall 2/2 runs, 2 s elapsed  \n")
+
+
+def test_a_terminal_bar_is_drawn_at_every_run_and_a_log_is_throttled():
+    # the one reporter (seedcal.progress._Reporter) decides: a terminal redraws at every run, a
+    # log writes at most one line per every_s (and at the stage's end)
+    for tty, expected in ((True, 4), (False, 2)):
+        clock, buf = _Clock(), io.StringIO()
+        st = RunProgress({"s": 4}, stream=buf, tty=tty, every_s=60, clock=clock)("s")
+        st.total = 4
+        for i in range(1, 5):
+            clock.t += 1
+            st(i, 0)
+        text = buf.getvalue()
+        assert (text.count("\r") if tty else len(text.splitlines())) == expected, tty
 
 
 def test_calibrate_prints_its_banner_before_the_first_stage(tmp_path, monkeypatch, capsys):

@@ -2,6 +2,7 @@
 and the `seedcal run / status / results` commands. Kill -9 resumption: test_campaign_kill.py."""
 import json
 import math
+import re
 import sqlite3
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 from analysis.cli import main
 from analysis.stats.surface import SurfaceEvaluator
 from analysis.evaluators.registry import make_evaluator
-from doe.campaign import ProgressBar, campaign_results, campaign_status, run_campaign, run_seed
+from doe.campaign import campaign_results, campaign_status, run_campaign, run_seed
 from doe.campaign_store import CampaignLock, CampaignStore, store_path
 from seedcal import data
 from seedcal.errors import InputError
@@ -436,7 +437,8 @@ def test_full_disk_while_recording_stops_with_one_line_and_keeps_what_was_record
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "database or disk is full" in err and "runs already recorded are kept" in err
-    assert len(err.strip().splitlines()) == 1
+    # the error in one line, after the progress lines of the runs recorded (stderr is no terminal)
+    assert len([ln for ln in err.strip().splitlines() if not re.match(r"seedcal run: \d+/\d+ runs, ", ln)]) == 1
     monkeypatch.setattr(cs, "_set_pragmas", original)
     part = campaign_status(d)
     assert 5 < part.done < len(big) and part.failed == 0
@@ -450,14 +452,30 @@ def test_full_disk_while_recording_stops_with_one_line_and_keeps_what_was_record
     pd.testing.assert_frame_equal(full, campaign_results(tmp_path / "ref").frame, check_exact=True)
 
 
-def test_progress_bar_line():
+def test_a_campaign_reports_its_runs_as_one_stage(tmp_path, plan_file, fit_file, capsys):
+    # `seedcal run`'s progress: one stage of seedcal.progress.RunProgress, counted alone
     import io
-    buf = io.StringIO()
-    bar = ProgressBar(4, stream=buf, width=8)
-    bar(1, 0)
-    bar(4, 1)
+    from seedcal.progress import RunProgress
+    t, buf = [100.0], io.StringIO()
+    st = RunProgress(stream=buf, tty=True, overall=False, clock=lambda: t[0]).stage("runs")
+    st.total = 4
+    t[0] = 110.0
+    st(1, 0)
+    t[0] = 140.0
+    st(4, 1)
     text = buf.getvalue()
-    assert "\r[##......] 1/4 runs" in text and "\r[########] 4/4 runs, 1 failed" in text and text.endswith("\n")
+    # on a terminal a redrawn bar; after 1 run in 10 s, 3 left: 30 s; the end ends the line
+    assert text.startswith("\r[" + "#" * 7 + "." * 23 + "] 1/4 runs, 10 s elapsed, ETA 30 s (")
+    assert text.endswith("\r[" + "#" * 30 + "] 4/4 runs, 1 failed, 40 s elapsed  \n") and text.count("\n") == 1
+    # stderr not a terminal (captured here): lines, the first run's and the last's at least
+    assert main(["run", str(plan_file), "--dir", str(tmp_path / "c"), "--evaluator", f"surface:{fit_file}"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("seedcal run: 1/17 runs, ") and "ETA" in err[0]
+    assert err[-1].startswith("seedcal run: 17/17 runs, ") and "ETA" not in err[-1]
+    # --json: quiet
+    assert main(["run", str(plan_file), "--dir", str(tmp_path / "j"), "--evaluator", f"surface:{fit_file}",
+                 "--json"]) == 0
+    assert capsys.readouterr().err == ""
 
 
 def test_dask_local_cluster_gives_the_local_results(tmp_path, plan_file, fit_file, capsys, monkeypatch):

@@ -78,10 +78,11 @@ def register(subparsers) -> None:
 def _handle(args) -> int:
     from analysis.cli._common import Terminated, no_empty_folder_left, sigterm_raises
     from analysis.evaluators.registry import make_evaluator
-    from doe.campaign import ProgressBar, run_campaign
+    from doe.campaign import run_campaign
     from doe.campaign_store import CampaignStore
     from seedcal.errors import InputError
     from seedcal.jsonio import dumps
+    from seedcal.progress import RunProgress
 
     adaptive = args.design == "adaptive"
     if adaptive and args.plan is not None:
@@ -103,7 +104,8 @@ def _handle(args) -> int:
         with CampaignStore.open(args.dir, readonly=True) as store:
             spec = store.meta["evaluator_spec"]
     evaluator = make_evaluator(spec)
-    progress = ProgressBar(0) if sys.stderr.isatty() and not args.json else None
+    # progress on stderr: a bar on a terminal, else a line every 10 s with the count and ETA (a log)
+    progress = None if args.json else RunProgress(label="seedcal run", overall=False).stage("runs")
     try:
         with sigterm_raises(), no_empty_folder_left(args.dir):
             if adaptive:
