@@ -29,19 +29,43 @@ Definitions (DESIGN.md, "Statistics as Design-Expert prints them"):
 
 A statistic that is undefined (no residual degrees of freedom, no replicates, a leverage of 1)
 is None, its row is omitted where the whole row would be empty, and a note says why.
+
+Where the numbers come from (issue 28): statsmodels computes what it defines the same way --
+the fit and Residual SS/df (`OLSResults.ssr`, `df_resid`), Cor Total (`centered_tss`), the
+Model SS (`ess`, less the Block SS), the Model and partial-term F tests (`f_test` on the
+columns; the partial SS is `wald_test` of the columns with the unscaled covariance
+(X'X)^-1), the sequential SS (residual SS of nested fits, `anova_lm(*models)`), the pure-error
+fit (OLS on the cell-means model) and the lack-of-fit F (`compare_f_test` of that fit against
+the model), PRESS (`OLSInfluence.ess_press`). seedcal's own code is left where Design-Expert's
+definition differs or statsmodels has none, each with a test in
+tests/test_stats_statsmodels.py naming the difference:
+
+- sequential (Type I) p: against the full model's residual df; `anova_lm(*models)` takes each
+  step's own residual df for Pr(>F) while its F uses the full model's mean square;
+- Model SS/F, R2 and adjusted R2 of a blocked fit: blocks are not model terms (statsmodels'
+  `ess`, `fvalue`, `rsquared`, `rsquared_adj` count them); unblocked these are statsmodels';
+- predicted R2 and adequate precision: statsmodels has neither;
+- pure error / lack of fit: statsmodels has no replicate-based split (only the nested test,
+  used here once seedcal has built the cell-means model from the design points);
+- aliased columns: statsmodels fits a rank-deficient matrix by pseudo-inverse without naming
+  the aliased columns; Design-Expert names them in model order.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 import pandas as pd
+import statsmodels.api as sm
 from scipy import stats
+from statsmodels.stats.anova import anova_lm
+from statsmodels.tools.sm_exceptions import SingularMatrixWarning
 
 from seedcal.errors import InputError
 
-__all__ = ["AnovaResult", "anova_table", "fit_statistics", "pure_error", "partial_ss",
+__all__ = ["AnovaResult", "anova_table", "fit_statistics", "pure_error", "lack_of_fit_test", "partial_ss",
            "sequential_ss", "aliased_columns", "model_adequacy", "ANOVA_COLUMNS", "FIT_STATISTICS"]
 
 ANOVA_COLUMNS = ["source", "ss", "df", "ms", "f", "p"]
@@ -58,6 +82,9 @@ def aliased_columns(X: np.ndarray, tol: float = _ALIAS_TOL) -> list[int]:
 
     Columns are taken in order, so in a cubic model on a Box-Behnken design the first aliased
     cubic terms are reported, not the quadratic terms they alias.
+
+    Own code, not statsmodels: `sm.OLS` fits a rank-deficient matrix by pseudo-inverse and
+    reports only its rank (`OLSResults.model.rank`), never which columns are aliased.
     """
     X = np.asarray(X, dtype=float)
     kept: list[int] = []
@@ -80,7 +107,11 @@ def aliased_columns(X: np.ndarray, tol: float = _ALIAS_TOL) -> list[int]:
 
 
 def partial_ss(beta: np.ndarray, cov_unscaled: np.ndarray, cols: Sequence[int]) -> float:
-    """Partial (Type III) SS of the columns `cols`: b_J' [(X'X)^-1]_JJ^-1 b_J."""
+    """Partial (Type III) SS of the columns `cols`: b_J' [(X'X)^-1]_JJ^-1 b_J.
+
+    For callers holding only coefficients and (X'X)^-1; `anova_table` takes the same quadratic
+    form from statsmodels (`_partial_ss_f`).
+    """
     cols = list(cols)
     b = beta[cols]
     V = cov_unscaled[np.ix_(cols, cols)]
@@ -90,17 +121,66 @@ def partial_ss(beta: np.ndarray, cov_unscaled: np.ndarray, cols: Sequence[int]) 
 def sequential_ss(X: np.ndarray, y: np.ndarray, groups: Sequence[Sequence[int]]) -> list[float]:
     """Sequential (Type I) SS of column groups, in the order of the columns of X.
 
-    X must have full column rank; with X = QR, the SS of column j added after columns < j is
-    (Q'y)_j^2, so a group's SS is the sum over its columns.
+    X must have full column rank; the SS of column j added after columns < j is the fall in
+    statsmodels' residual SS (`ss_diff` of `anova_lm` over the nested OLS fits on X[:, :j] and
+    X[:, :j + 1]); a group's SS is the sum over its columns (one step for a contiguous group).
     """
-    Q, _ = np.linalg.qr(X)
-    qty2 = (Q.T @ y) ** 2
-    return [float(qty2[list(g)].sum()) for g in groups]
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float)
+    runs = [_runs(g) for g in groups]
+    ends = sorted({e for r in runs for a, b in r for e in (a, b)})
+    table = _nested_anova(X, y, ends)
+    ss_at = dict(zip(ends, table["ssr"].to_numpy(dtype=float)))
+    return [float(sum(ss_at[a] - ss_at[b] for a, b in r)) for r in runs]
 
 
-def pure_error(y: np.ndarray, point_keys: Sequence, block_X: np.ndarray | None = None) -> tuple[float, int]:
-    """(SS, df) of pure error: residual of a model with one mean per distinct design point
-    (plus the block effects, when blocked)."""
+def _runs(cols: Sequence[int]) -> list[tuple[int, int]]:
+    """Maximal contiguous runs [a, b) of the sorted column indices."""
+    out: list[tuple[int, int]] = []
+    for j in sorted(int(c) for c in cols):
+        if out and out[-1][1] == j:
+            out[-1] = (out[-1][0], j + 1)
+        else:
+            out.append((j, j + 1))
+    return out
+
+
+def _nested_anova(X: np.ndarray, y: np.ndarray, ends: Sequence[int]) -> pd.DataFrame:
+    """statsmodels' `anova_lm` over the OLS fits on the first k columns of X, k in `ends`
+    (k = 0: no columns, residual SS = y'y)."""
+    fits = []
+    for k in ends:
+        if k == 0:
+            fits.append(_NoColumns(y))
+        else:
+            fits.append(sm.OLS(y, X[:, :k]).fit())
+    with np.errstate(divide="ignore", invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a saturated last fit: scale 0/0
+        return anova_lm(*fits)
+
+
+@dataclass(frozen=True)
+class _NoColumns:
+    """The empty model (no columns) in the shape `anova_lm` reads: ssr, df_resid, scale."""
+
+    y: np.ndarray
+
+    @property
+    def ssr(self) -> float:
+        return float(self.y @ self.y)
+
+    @property
+    def df_resid(self) -> float:
+        return float(len(self.y))
+
+    @property
+    def scale(self) -> float:
+        return self.ssr / self.df_resid
+
+
+def _cell_means_fit(y: np.ndarray, point_keys: Sequence, block_X: np.ndarray | None = None):
+    """statsmodels OLS of the model with one mean per distinct design point (plus the block
+    effects, when blocked): its residual is Design-Expert's pure error."""
     y = np.asarray(y, dtype=float)
     keys = list(point_keys)
     labels = {k: i for i, k in enumerate(dict.fromkeys(keys))}
@@ -108,10 +188,47 @@ def pure_error(y: np.ndarray, point_keys: Sequence, block_X: np.ndarray | None =
     Z[np.arange(len(y)), [labels[k] for k in keys]] = 1.0
     if block_X is not None and block_X.shape[1]:
         Z = np.column_stack([Z, block_X])
-    coef, *_ = np.linalg.lstsq(Z, y, rcond=None)
-    rank = np.linalg.matrix_rank(Z)
-    resid = y - Z @ coef
-    return float(resid @ resid), int(len(y) - rank)
+    with warnings.catch_warnings():  # block columns may lie in the cells' span: rank-deficient
+        warnings.simplefilter("ignore", SingularMatrixWarning)  # by design; pinv fit, df = n - rank
+        return sm.OLS(y, Z).fit()
+
+
+def pure_error(y: np.ndarray, point_keys: Sequence, block_X: np.ndarray | None = None) -> tuple[float, int]:
+    """(SS, df) of pure error: residual of a model with one mean per distinct design point
+    (plus the block effects, when blocked).
+
+    The cell-means model is seedcal's (statsmodels has no replicate-based pure error); its fit
+    is statsmodels OLS (`ssr`, `df_resid` = n - rank).
+    """
+    cells = _cell_means_fit(y, point_keys, block_X)
+    return float(cells.ssr), int(round(cells.df_resid))
+
+
+def lack_of_fit_test(cells, model) -> tuple[float | None, float | None]:
+    """(F, p) of lack of fit: statsmodels' `compare_f_test` of the cell-means fit against the
+    (nested) model fit, F = MS_Lack-of-Fit / MS_Pure-Error; None when the pure-error mean
+    square is 0 or undefined. A rounding-negative lack of fit counts as 0."""
+    if cells.df_resid <= 0 or not cells.ssr > 0 or model.df_resid - cells.df_resid <= 0:
+        return None, None
+    f, p, _ = cells.compare_f_test(model)
+    if f < 0:
+        f, p = 0.0, 1.0
+    return float(f), float(p)
+
+
+def _partial_ss_f(ols, cols: Sequence[int]) -> tuple[float, float | None, float | None]:
+    """Partial SS of the columns `cols` and its F test, from statsmodels: the SS is
+    `wald_test` of b_J = 0 with the unscaled covariance (X'X)^-1 (= b_J' [(X'X)^-1]_JJ^-1 b_J,
+    the rise in the residual SS when the columns are dropped), F and p are `f_test` of b_J = 0
+    (F = MS / MS_Residual on (|J|, df_Residual)); F and p None without a positive residual
+    mean square."""
+    R = np.zeros((len(cols), len(ols.params)))
+    R[np.arange(len(cols)), list(cols)] = 1.0
+    ss = float(np.squeeze(ols.wald_test(R, cov_p=ols.normalized_cov_params, use_f=False, scalar=True).statistic))
+    if ols.df_resid <= 0 or not ols.ssr > 0:
+        return ss, None, None
+    ft = ols.f_test(R)
+    return ss, float(np.squeeze(ft.fvalue)), float(np.squeeze(ft.pvalue))
 
 
 def _fp(ms, ms_den, df, df_den):
@@ -212,12 +329,10 @@ def anova_table(X: np.ndarray, y: np.ndarray, column_term: Sequence[int], term_n
     ali = aliased_columns(Xf)
     if ali:
         raise InputError(f"{where}: the model matrix is rank deficient (aliased columns {ali})")
-    XtX_inv = np.linalg.inv(Xf.T @ Xf)
-    beta = XtX_inv @ (Xf.T @ y)
-    resid = y - Xf @ beta
-    ss_res = float(resid @ resid)
+    ols = sm.OLS(y, Xf).fit()
+    ss_res = float(ols.ssr)
     df_res = n - p
-    ss_tot = float(((y - y.mean()) ** 2).sum())
+    ss_tot = float(ols.centered_tss)
     model_idx = np.arange(1 + nb, p)  # model columns in Xf
     col_term_f = np.concatenate([[0], np.full(nb, -1), column_term[1:]])
     mse = ss_res / df_res if df_res > 0 else None
@@ -229,29 +344,40 @@ def anova_table(X: np.ndarray, y: np.ndarray, column_term: Sequence[int], term_n
     if nb:
         ss_block = sequential_ss(Xf, y, [list(range(1, 1 + nb))])[0]
         rows.append({"source": "Block", "ss": ss_block, "df": nb, "ms": ss_block / nb, "f": None, "p": None})
-    ss_model = ss_tot - (ss_block or 0.0) - ss_res
+    # statsmodels' ess (Cor Total - Residual) counts the block columns as model: Design-Expert's
+    # Model is the terms after the blocks, tested by f_test of the model columns (unblocked the
+    # same as OLSResults.fvalue / f_pvalue)
+    ss_model = float(ols.ess) - (ss_block or 0.0)
     df_model = len(model_idx)
     ms_model = ss_model / df_model if df_model else None
-    f, pv = _fp(ms_model, mse, df_model, df_res)
+    f = pv = None
+    if df_model:
+        _, f, pv = _partial_ss_f(ols, model_idx)
     rows.append({"source": "Model", "ss": ss_model, "df": df_model, "ms": ms_model, "f": f, "p": pv})
     term_ids = [t for t in dict.fromkeys(column_term[1:].tolist())]
     groups = [np.flatnonzero(col_term_f == t).tolist() for t in term_ids]
     if ss_type == 3:
-        term_ss = [partial_ss(beta, XtX_inv, g) for g in groups]
+        tests = [_partial_ss_f(ols, g) for g in groups]
     else:
-        term_ss = sequential_ss(Xf, y, groups)
-    for t, g, ss in zip(term_ids, groups, term_ss):
+        # Type I: SS from statsmodels (nested fits); F against the full model's MS_Residual and p
+        # on its df, as Design-Expert (anova_lm's Pr(>F) takes each step's own residual df)
+        tests = []
+        for g, ss in zip(groups, sequential_ss(Xf, y, groups)):
+            tests.append((ss, *_fp(ss / len(g), mse, len(g), df_res)))
+    for t, g, (ss, f, pv) in zip(term_ids, groups, tests):
         d = len(g)
-        f, pv = _fp(ss / d, mse, d, df_res)
+        if mse is None or not mse > 0:
+            f = pv = None
         rows.append({"source": term_names[t], "ss": ss, "df": d, "ms": ss / d, "f": f, "p": pv})
     rows.append({"source": "Residual", "ss": ss_res, "df": df_res, "ms": mse, "f": None, "p": None})
     keys = point_keys if point_keys is not None else [tuple(np.round(r, 9)) for r in X]
-    ss_pe, df_pe = pure_error(y, keys, block_X)
+    cells = _cell_means_fit(y, keys, block_X)
+    ss_pe, df_pe = float(cells.ssr), int(round(cells.df_resid))
     if df_pe > 0 and df_res - df_pe > 0:
         ss_lof = max(ss_res - ss_pe, 0.0)
         df_lof = df_res - df_pe
         ms_lof, ms_pe = ss_lof / df_lof, ss_pe / df_pe
-        f, pv = _fp(ms_lof, ms_pe, df_lof, df_pe)
+        f, pv = lack_of_fit_test(cells, ols)
         rows.append({"source": "Lack of Fit", "ss": ss_lof, "df": df_lof, "ms": ms_lof, "f": f, "p": pv})
         rows.append({"source": "Pure Error", "ss": ss_pe, "df": df_pe, "ms": ms_pe, "f": None, "p": None})
     elif df_pe <= 0:
@@ -267,8 +393,15 @@ def anova_table(X: np.ndarray, y: np.ndarray, column_term: Sequence[int], term_n
 
 
 def fit_statistics(y: np.ndarray, fitted: np.ndarray, leverage: np.ndarray, anova: AnovaResult,
-                   n_params: int) -> tuple[dict, list[str]]:
-    """The fit-statistics block and notes for undefined entries (module docstring)."""
+                   n_params: int, influence=None) -> tuple[dict, list[str]]:
+    """The fit-statistics block and notes for undefined entries (module docstring).
+
+    `influence` (statsmodels' `OLSInfluence` of the fit, optional): PRESS is its `ess_press`;
+    without it, sum (e_i / (1 - h_ii))^2 from `fitted` and `leverage` (the same definition).
+    Own code, as Design-Expert defines them and statsmodels does not: R2 and adjusted R2 leave
+    the blocks out (`rsquared`, `rsquared_adj` count block columns as model; unblocked they
+    agree), predicted R2 (none in statsmodels) and adequate precision (none in statsmodels).
+    """
     y = np.asarray(y, dtype=float)
     n = len(y)
     notes: list[str] = []
@@ -304,8 +437,11 @@ def fit_statistics(y: np.ndarray, fitted: np.ndarray, leverage: np.ndarray, anov
         notes.append(f"PRESS and predicted R2 undefined: leverage 1 at run(s) {bad[:10]}"
                      f"{' ...' if len(bad) > 10 else ''} (the model passes through those points)")
     else:
-        e = y - np.asarray(fitted, dtype=float)
-        press = float(((e / (1.0 - h)) ** 2).sum())
+        if influence is not None:
+            press = float(influence.ess_press)
+        else:
+            e = y - np.asarray(fitted, dtype=float)
+            press = float(((e / (1.0 - h)) ** 2).sum())
         out["press"] = press
         if ss_tm > 0:  # Cor Total less blocks, as R2 (Stat-Ease's definition, module docstring)
             out["pred_r2"] = 1.0 - press / ss_tm

@@ -12,16 +12,25 @@ An order that the design cannot estimate fully is "aliased": its estimable colum
 Design-Expert's term order, the aliased ones dropped) are fitted and the row is flagged. The
 suggested model is the highest non-aliased order whose added terms are significant (sequential
 p < alpha), Design-Expert's rule; the lack-of-fit and predicted-R2 columns are there to check it.
+
+Each order is a statsmodels OLS fit: residual SS (`ssr`), the sequential F test against the
+order below (`compare_f_test`, F on the larger model's residual mean square and df), the
+lack-of-fit test (`compare_f_test` of the cell-means fit, `analysis.stats.anova.lack_of_fit_test`),
+leverage and PRESS (`OLSInfluence.hat_matrix_diag`, `ess_press`). R2 and adjusted R2 leave the
+blocks out as the ANOVA does (statsmodels' `rsquared` counts them); predicted R2 (none in
+statsmodels) is 1 - PRESS / SS_Cor-Total here (blocks in: for a blocked fit this is not the
+ANOVA's predicted R2, which leaves them out as R2 does).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+import statsmodels.api as sm
 
-from analysis.stats.anova import aliased_columns, pure_error
+from analysis.stats.anova import _cell_means_fit, aliased_columns, lack_of_fit_test
 from analysis.stats.rsm import ResponseSurfaceFit, block_columns, factor_names, point_keys, response_values
 from doe.coding import resolve_coding
 from doe.terms import model_matrix, model_terms
@@ -120,10 +129,8 @@ def _estimable(Xb: np.ndarray, X: np.ndarray, columns: list[str]) -> tuple[np.nd
     return X[:, keep], [j for j in range(1, X.shape[1]) if (j - 1 + off) in ali]
 
 
-def _rss(Z: np.ndarray, y: np.ndarray):
-    coef, *_ = np.linalg.lstsq(Z, y, rcond=None)
-    e = y - Z @ coef
-    return float(e @ e), e
+def _ols(Z: np.ndarray, y: np.ndarray):
+    return sm.OLS(y, Z).fit()
 
 
 def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = None, factors=None,
@@ -151,10 +158,12 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
     nb = 0 if block_X is None else block_X.shape[1]
     Xb = np.ones((n, 1)) if nb == 0 else np.column_stack([np.ones(n), block_X])
     keys = point_keys(coding.coded, facs)
-    ss_pe, df_pe = pure_error(y, keys, block_X)
+    cells = _cell_means_fit(y, keys, block_X)
+    ss_pe, df_pe = float(cells.ssr), int(round(cells.df_resid))
     ms_pe = ss_pe / df_pe if df_pe > 0 else None
     ss_tot = float(((y - y.mean()) ** 2).sum())
-    rss_prev = _rss(Xb, y)[0]
+    prev_fit = _ols(Xb, y)
+    rss_block = rss_prev = float(prev_fit.ssr)
     prev_label = "Block" if nb else "Mean"
     seq, lof, summ, aliased_terms = [], [], [], {}
     if nb:
@@ -172,7 +181,8 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
         p = Z.shape[1]
         if p > n:
             break
-        rss, e = _rss(Z, y)
+        ols = _ols(Z, y)
+        rss = float(ols.ssr)
         df_res = n - p
         added = (p - nb - 1) - (prev_cols - 1)
         label = f"{_LABEL[order]} vs {prev_label}"
@@ -184,21 +194,25 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
             notes.append(f"{_LABEL[order]}: no term beyond {prev_label} is estimable in this design")
             break
         ms = ss_add / added
-        f = ms / mse if mse else None
-        seq.append({"source": label, "ss": ss_add, "df": added, "ms": ms, "f": f,
-                    "p": float(stats.f.sf(f, added, df_res)) if f is not None else None, "aliased": aliased})
+        f = pv = None
+        if mse:  # statsmodels' nested F test: MS added / MS_Residual of the larger model, its df
+            f, pv, _ = ols.compare_f_test(prev_fit)
+            f, pv = float(f), float(pv)
+        seq.append({"source": label, "ss": ss_add, "df": added, "ms": ms, "f": f, "p": pv, "aliased": aliased})
         # lack of fit of this order
         df_lof = df_res - df_pe
         if df_pe > 0 and df_lof > 0:
             ss_lof = max(rss - ss_pe, 0.0)
-            fl = (ss_lof / df_lof) / ms_pe if ms_pe else None
+            fl, pl = lack_of_fit_test(cells, ols)
             lof.append({"source": _LABEL[order], "ss": ss_lof, "df": df_lof, "ms": ss_lof / df_lof, "f": fl,
-                        "p": float(stats.f.sf(fl, df_lof, df_pe)) if fl is not None else None, "aliased": aliased})
+                        "p": pl, "aliased": aliased})
         # model-summary statistics (blocks out of R2, as in the ANOVA)
-        ss_model = ss_tot - (ss_tot - _rss(Xb, y)[0]) - rss
+        ss_model = rss_block - rss
         df_model = p - nb - 1
-        H = Z @ np.linalg.pinv(Z)
-        h = np.diag(H)
+        with np.errstate(divide="ignore", invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a saturated order: scale 0/0
+            infl = ols.get_influence()
+            h = np.asarray(infl.hat_matrix_diag, dtype=float)
         stat = {"source": _LABEL[order], "std_dev": None, "r2": None, "adj_r2": None, "pred_r2": None,
                 "press": None, "aliased": aliased}
         if ss_model + rss > 0:
@@ -207,13 +221,13 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
             stat["std_dev"] = float(np.sqrt(mse))
             stat["adj_r2"] = 1.0 - mse / ((ss_model + rss) / (df_model + df_res))
         if np.all(h < _LEVERAGE_ONE):
-            press = float(((e / (1.0 - h)) ** 2).sum())
+            press = float(infl.ess_press)
             stat["press"] = press
             stat["pred_r2"] = 1.0 - press / ss_tot
         else:
             notes.append(f"{_LABEL[order]}: case(s) with leverage 1, PRESS and predicted R2 not defined")
         summ.append(stat)
-        rss_prev, prev_cols, prev_label = rss, p - nb, _LABEL[order]
+        rss_prev, prev_fit, prev_cols, prev_label = rss, ols, p - nb, _LABEL[order]
     resid_row = {"source": "Residual", "ss": rss_prev, "df": n - (prev_cols + nb), "ms": None, "f": None, "p": None,
                  "aliased": False}
     if resid_row["df"] > 0:

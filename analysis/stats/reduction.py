@@ -281,7 +281,11 @@ def _mean_fit(fit):
 
 
 def information_criteria(rss: float, n: int, k: int) -> dict:
-    """AIC, AICc, BIC of a Gaussian linear model with `k` coefficients and residual SS `rss`."""
+    """AIC, AICc, BIC of a Gaussian linear model with `k` coefficients and residual SS `rss`.
+
+    For callers holding only the residual SS; the selection itself (`_criterion`) takes the
+    same numbers from the statsmodels fit (tests/test_rsm_analysis.py checks they agree).
+    """
     if rss <= 0:
         return {"aic": None, "aicc": None, "bic": None}
     m2ll = n * np.log(2 * np.pi * rss / n) + n
@@ -291,9 +295,17 @@ def information_criteria(rss: float, n: int, k: int) -> dict:
 
 
 def _criterion(fit: ResponseSurfaceFit, name: str):
-    rss = float(fit.resid @ fit.resid)
-    k = len(fit.columns) + (0 if fit._block_X is None else fit._block_X.shape[1])
-    return information_criteria(rss, fit.n_runs, k)[name]
+    """AIC, AICc or BIC of `fit` from statsmodels (`OLSResults.aic`, `bic`;
+    `eval_measures.aicc`), k = number of coefficients, intercept and blocks included; None for
+    an exact fit (residual SS 0) and, for AICc, when n - k - 1 <= 0."""
+    from statsmodels.tools.eval_measures import aicc
+    ols = fit._ols
+    if not float(ols.ssr) > 0:
+        return None
+    k = int(ols.df_model + ols.k_constant)
+    if name == "aicc":
+        return float(aicc(ols.llf, ols.nobs, k)) if ols.nobs - k - 1 > 0 else None
+    return float({"aic": ols.aic, "bic": ols.bic}[name])
 
 
 def select_by_criterion(fit: ResponseSurfaceFit, criterion: str = "aicc", hierarchy: bool = True,

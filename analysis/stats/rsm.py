@@ -29,7 +29,6 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 import statsmodels.api as sm
-from scipy import stats
 
 from analysis.stats.anova import (AnovaResult, aliased_columns, anova_table,
                             fit_statistics, format_anova, model_adequacy)
@@ -214,19 +213,19 @@ class ResponseSurfaceFit:
         self.mse = anova.mse
         self.df_resid = int(anova.df_resid)
         self.fitted = np.asarray(ols.fittedvalues, dtype=float)
-        self.resid = y - self.fitted
-        self.leverage = np.asarray(ols.get_influence().hat_matrix_diag, dtype=float) if self.df_resid > 0 else \
+        self.resid = np.asarray(ols.resid, dtype=float)
+        influence = ols.get_influence() if self.df_resid > 0 else None
+        self.leverage = np.asarray(influence.hat_matrix_diag, dtype=float) if influence is not None else \
             np.ones(len(y))
         self.transform = None  # set by fit_response_surface(transform=...): lambda, shift, label, name
         self.notes = list(notes) + list(anova.notes)
-        stats_, snotes = fit_statistics(y, self.fitted, self.leverage, anova, n_params=len(beta))
+        stats_, snotes = fit_statistics(y, self.fitted, self.leverage, anova, n_params=len(beta), influence=influence)
         self.fit_statistics = stats_
         self.notes += snotes
         self.adequacy = model_adequacy(stats_, anova)
         if self.mse is not None:
-            cov = np.asarray(ols.cov_params(), dtype=float)
-            self._cov_full = cov
-            self.bse = pd.Series(np.sqrt(np.diag(cov)[model_pos]), index=self.columns, name="se")
+            self._cov_full = np.asarray(ols.cov_params(), dtype=float)
+            self.bse = pd.Series(np.asarray(ols.bse, dtype=float)[model_pos], index=self.columns, name="se")
         else:
             self._cov_full = None
             self.bse = pd.Series([None] * len(self.columns), index=self.columns, name="se", dtype=object)
@@ -246,14 +245,14 @@ class ResponseSurfaceFit:
         return pd.Series([full[i] for i in self._model_pos], index=self.columns, name="vif", dtype=object)
 
     def conf_int(self, alpha: float = 0.05) -> pd.DataFrame:
-        """Confidence intervals of the coded coefficients (columns low, high) [response units]."""
+        """Confidence intervals of the coded coefficients (columns low, high) [response units]:
+        statsmodels' `OLSResults.conf_int` (b +- t_{alpha/2, df_Residual} se)."""
         _check_alpha(alpha)
         if self.mse is None:
             return pd.DataFrame({"low": [None] * len(self.columns), "high": [None] * len(self.columns)},
                                 index=self.columns, dtype=object)
-        t = stats.t.ppf(1 - alpha / 2, self.df_resid)
-        b, se = self.params_coded.to_numpy(), self.bse.to_numpy(dtype=float)
-        return pd.DataFrame({"low": b - t * se, "high": b + t * se}, index=self.columns)
+        ci = np.asarray(self._ols.conf_int(alpha=alpha), dtype=float)[self._model_pos]
+        return pd.DataFrame({"low": ci[:, 0], "high": ci[:, 1]}, index=self.columns)
 
     def _column_parts(self):
         """For each model column: (numeric part as {factor: power}, categorical labels tuple)."""
