@@ -129,6 +129,22 @@ while [ ! -e go_$1 ]; do sleep 0.01; done
 """
 
 
+def timed_runs(steps, repeats, pause=False) -> list[str]:
+    """The deck's timed runs (`dem_core.export.liggghts_deck`'s ``before_turning``): `repeats` runs
+    of `steps` steps at full speed, each timed alone by its "Loop time" line; with `pause`,
+    ``shell sh pause.sh K`` after run K, where `run_liggghts` stops LIGGGHTS to time seedcal."""
+    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+        raise ValueError(f"steps: {steps!r} must be a whole number >= 1")
+    if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
+        raise ValueError(f"repeats: {repeats!r} must be a whole number >= 1")
+    out = [f"# timed run(s) ({int(repeats)} x {int(steps)} steps at full speed)"]
+    for k in range(1, int(repeats) + 1):
+        out.append(f"run {int(steps)}")
+        if pause:
+            out.append(f"shell sh pause.sh {k}")
+    return out
+
+
 def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, settle_s=0.3, wave_fraction=0.12,
                  bed="insert", segments=None, repeats=1, between=None):
     """Run the exported deck; returns {loop_s of the fastest of `repeats` timed runs (one after the
@@ -146,9 +162,9 @@ def run_liggghts(cfg, ranks, steps, *, dump=False, keep=None, timeout=3600, sett
         procs = f"{ranks} 1 1" if case.drum.periodic or case.drum.length < 0.1 else f"1 1 {ranks}"
     if between is not None:
         Path(work, "pause.sh").write_text(PAUSE_SCRIPT)
-    exp = write_liggghts(case, work, processors=procs, dump=dump, timing_steps=0 if dump else steps,
-                         timing_runs=repeats, settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments,
-                         after_each_run=None if between is None else "shell sh pause.sh {k}")
+    exp = write_liggghts(case, work, processors=procs, dump=dump,
+                         before_turning=() if dump else timed_runs(steps, repeats, pause=between is not None),
+                         settle_s=settle_s, wave_fraction=wave_fraction, bed=bed, segments=segments)
     t0 = time.perf_counter()
     # one rank: the CPU time of each timed run too (utime + stime of the process, read from /proc when
     # LIGGGHTS announces a run and when it reports its loop time): robust to a loaded machine

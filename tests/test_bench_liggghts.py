@@ -30,6 +30,24 @@ def test_liggghts_reports_each_timed_run_and_keeps_the_fastest():
     assert res["cpu_s"] > 0 and res["sphere_steps_per_cpu_s"] == pytest.approx(60 * 3000 / res["cpu_s"])
 
 
+def test_the_timed_runs_follow_the_spin_up_each_paused_after_when_asked():
+    from dem_core.export import export_case, liggghts_deck
+    case = export_case(_tiny_case())
+    for pause, tail in ((False, ["run 7", "run 7", "run 7"]),
+                        (True, ["run 7", "shell sh pause.sh 1", "run 7", "shell sh pause.sh 2", "run 7",
+                                "shell sh pause.sh 3"])):
+        deck, _, _, phases = liggghts_deck(case, dump=False, before_turning=B.timed_runs(7, 3, pause=pause))
+        lines = deck.splitlines()
+        turn = max(k for k, ln in enumerate(lines) if ln.startswith("fix turn_"))
+        runs = [ln for ln in lines[turn:] if ln.startswith(("run ", "shell "))]
+        assert runs == tail + [f"run {phases['turning']}"]
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match="repeats"):
+            B.timed_runs(7, bad)
+        with pytest.raises(ValueError, match="steps"):
+            B.timed_runs(bad, 2)
+
+
 def test_seedcal_reports_each_timed_run_and_keeps_the_fastest():
     out = B.seedcal_timing(B.config_sets(_tiny_case()), 5, [1], repeats=3)
     (row,) = out["rows"]

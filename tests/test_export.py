@@ -262,35 +262,19 @@ def test_yade_script_runs(tmp_path):
     assert "no rolling friction" in " ".join(res.notes)
 
 
-def test_liggghts_deck_repeats_the_timed_run_after_the_turning_starts():
+def test_liggghts_deck_writes_commands_once_the_drum_turns_before_the_turning_run():
+    # benchmarks time runs there (benchmarks/bench_liggghts_drum.py, tests/test_bench_liggghts.py)
     from dem_core.export import liggghts_deck
     case = export_case(load_config("smoke", sets=["particles.shape=sphere", "drum.length_m=0.03",
                                                   "particles.count=20", *SHORT]))
-    deck, _, _, phases = liggghts_deck(case, dump=False, timing_steps=7, timing_runs=3)
+    plain, _, _, phases0 = liggghts_deck(case, dump=False)
+    deck, _, _, phases = liggghts_deck(case, dump=False, before_turning=["# two", "run 7", "shell true"])
     lines = deck.splitlines()
     turn = max(k for k, ln in enumerate(lines) if ln.startswith("fix turn_"))
-    assert [ln for ln in lines[turn:] if ln.startswith("run ")][:3] == ["run 7"] * 3
-    assert phases["timing"] == 7 and phases["timing_runs"] == 3
-    for bad in (0, 1.5, True):
-        with pytest.raises(InputError, match="timing_runs"):
-            liggghts_deck(case, dump=False, timing_steps=7, timing_runs=bad)
-
-
-def test_liggghts_deck_writes_a_command_after_each_timed_run():
-    # a benchmark's pause between LIGGGHTS's timed runs: after each of them, numbered, before the
-    # next run of any kind
-    from dem_core.export import liggghts_deck
-    case = export_case(load_config("smoke", sets=["particles.shape=sphere", "drum.length_m=0.03",
-                                                  "particles.count=20", *SHORT]))
-    deck, _, _, _ = liggghts_deck(case, dump=False, timing_steps=7, timing_runs=2,
-                                  after_each_run="shell sh pause.sh {k}")
-    lines = deck.splitlines()
-    turn = max(k for k, ln in enumerate(lines) if ln.startswith("fix turn_"))
-    tail = [ln for ln in lines[turn:] if ln.startswith(("run ", "shell "))]
-    assert tail[:4] == ["run 7", "shell sh pause.sh 1", "run 7", "shell sh pause.sh 2"]
-    assert tail[4].startswith("run ") and len(tail) == 5
-    for bad in ("", "a\nb", 3):
-        with pytest.raises(InputError, match="after_each_run"):
-            liggghts_deck(case, dump=False, timing_steps=7, after_each_run=bad)
-    with pytest.raises(InputError, match="after_each_run"):   # no timed runs to follow
-        liggghts_deck(case, dump=False, after_each_run="shell true")
+    assert lines[turn + 1:turn + 4] == ["# two", "run 7", "shell true"]
+    assert lines[turn + 4] == f"run {phases['turning']}"          # then the turning itself
+    assert [ln for ln in lines if ln not in ("# two", "run 7", "shell true")] == plain.splitlines()
+    assert phases == phases0
+    for bad in ("run 7", ["run 7", ""], ["a\nb"], [3]):
+        with pytest.raises(InputError, match="before_turning"):
+            liggghts_deck(case, dump=False, before_turning=bad)

@@ -43,7 +43,8 @@ class DrumCase:
     calibration : dict, key -> value applied from a calibration ({} without one)
     notes : tuple of str
     calibration_warning : str or None, set when the calibration did not reach its target: its
-        values are then the closest achievable point, not calibrated ones (`calibration_warning`)
+        values are then the closest achievable point, not calibrated ones (the caller reads it
+        from the calibration folder: `analysis.calibration.files.unreachable_warning`)
     """
 
     config: object

@@ -117,18 +117,15 @@ def _insertion_plan(case, rb, gap, wave_fraction, settle_s) -> dict:
             "settle_steps": int(math.ceil(settle_s / case.dt_s))}
 
 
-def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, timing_steps=0,
-                  timing_runs=1, settle_s=0.3, wave_fraction=0.12, bed="insert", after_each_run=None) -> tuple:
+def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, before_turning=(),
+                  settle_s=0.3, wave_fraction=0.12, bed="insert") -> tuple:
     """(deck text, {auxiliary file name: text}, notes, phases) of the LIGGGHTS case of `case`.
 
     segments : facets of the cylinder (default: `_segments_for`); processors : "Px Py Pz" or
-    None (LIGGGHTS's choice); dump : write the angle frames during the turning; timing_steps :
-    an extra run of this many steps at full speed after the spin-up, before the frames (for
-    benchmarks: its "Loop time" line times it alone); timing_runs : how many such runs, one after
-    the other (a benchmark on a shared machine keeps the fastest); after_each_run : a LIGGGHTS
-    command written after each timed run, ``{k}`` replaced by the run's number from 1 (a
-    benchmark pauses LIGGGHTS there, ``shell sh pause.sh {k}``, to time the other code between
-    two of its runs); settle_s : settling after the last
+    None (LIGGGHTS's choice); dump : write the angle frames during the turning; before_turning :
+    LIGGGHTS commands (one line each; ``#`` lines are comments) written once the drum turns at
+    full speed, before the turning run (benchmarks/bench_liggghts_drum.py times runs there, each
+    "Loop time" line timing one run alone); settle_s : settling after the last
     insertion wave, at least [s] (the fill lasts ``time.fill_s`` or longer); wave_fraction : solid
     fraction of the insertion box filled by one wave (more: fewer waves, but LIGGGHTS may place
     fewer than asked; it says so in its log); bed : "insert" (LIGGGHTS inserts the particles
@@ -141,16 +138,11 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
         raise InputError(f"wave_fraction: {wave_fraction!r} must be in (0, 0.5)")
     if not (isinstance(settle_s, (int, float)) and math.isfinite(settle_s) and settle_s >= 0):
         raise InputError(f"settle_s: {settle_s!r} must be >= 0 [s]")
-    if isinstance(timing_steps, bool) or int(timing_steps) != timing_steps or timing_steps < 0:
-        raise InputError(f"timing_steps: {timing_steps!r} must be a whole number >= 0")
-    if isinstance(timing_runs, bool) or int(timing_runs) != timing_runs or timing_runs < 1:
-        raise InputError(f"timing_runs: {timing_runs!r} must be a whole number >= 1")
+    if isinstance(before_turning, str) or not all(isinstance(c, str) and c.strip() and "\n" not in c
+                                                   for c in before_turning):
+        raise InputError(f"before_turning: {before_turning!r} must be a sequence of one-line LIGGGHTS commands")
     if bed not in ("insert", "seedcal"):
         raise InputError(f"bed: {bed!r} is not 'insert' or 'seedcal'")
-    if after_each_run is not None and not (isinstance(after_each_run, str) and after_each_run.strip()
-                                           and "\n" not in after_each_run and timing_steps):
-        raise InputError(f"after_each_run: {after_each_run!r} must be one LIGGGHTS command, with timed runs "
-                         "(timing_steps > 0)")
     if bed == "seedcal" and case.particles.shape != "sphere":
         raise InputError("bed = 'seedcal': only for particles.shape = sphere (the deck places clumps "
                          "through fix insert, not at given positions)")
@@ -307,12 +299,8 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     w(f"# turning at {drum.rpm:g} r/min (period {_f(60.0 / drum.rpm)} s)")
     for m in meshes:
         w(f"fix turn_{m} all move/mesh mesh {m} rotate origin 0. 0. 0. axis {axis} period {_f(60.0 / drum.rpm)}")
-    if timing_steps:
-        w(f"# timed run(s) ({int(timing_runs)} x {int(timing_steps)} steps at full speed)")
-        for k in range(1, int(timing_runs) + 1):
-            w(f"run {int(timing_steps)}")
-            if after_each_run is not None:
-                w(after_each_run.replace("{k}", str(k)))
+    for command in before_turning:
+        w(command)
     if dump:
         w(f"# one frame every {st['frame_every']} steps ({_f(st['frame_every'] * case.dt_s)} s): x y z radius for "
           f"dem_core.angle")
@@ -336,8 +324,7 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
               f"wave(s), {plan['spare']} spare ones, and >= {settle_s:g} s of settling), seedcal for {st['fill']} (its random "
               f"insertion places the whole count at once)") + "; both count the angle series' time from the start "
              "of turning"]
-    phases = {"fill": fill_steps, "spin_up": st["spin_up"], "timing": int(timing_steps),
-              "timing_runs": int(timing_runs) if timing_steps else 0,
+    phases = {"fill": fill_steps, "spin_up": st["spin_up"],
               "turning": st["turning"] - st["spin_up"], "turning_starts_at": fill_steps}
     return "\n".join(L_) + "\n", aux, notes, phases
 
