@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from dem_core.config import JIT
+from seedcal import checks
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 
@@ -82,39 +83,6 @@ def _basis(axis, up):
     return np.cross(u, a), u, a
 
 
-def _as_positions(positions, name="positions") -> np.ndarray:
-    p = np.ascontiguousarray(positions, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise InputError(f"{name}: expected an (n, 3) array, got shape {p.shape}")
-    bad = ~np.all(np.isfinite(p), axis=1)
-    if bad.any():
-        raise InputError(f"{name}: row {int(np.flatnonzero(bad)[0])} is not finite")
-    return p
-
-
-def _as_radii(radii, n, name="radii") -> np.ndarray:
-    r = np.asarray(radii, dtype=float)
-    if r.ndim == 0:
-        r = np.full(n, float(r))
-    r = np.ascontiguousarray(r)
-    if r.shape != (n,):
-        raise InputError(f"{name}: expected {n} values, got shape {r.shape}")
-    bad = ~(np.isfinite(r) & (r > 0))
-    if bad.any():
-        raise InputError(f"{name}: row {int(np.flatnonzero(bad)[0])} is {r[bad][0]!r}, need a positive radius [m]")
-    return r
-
-
-def _positive(value, name) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: {value!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{name}: {v!r} must be positive and finite")
-    return v
-
-
 def cross_section(positions, axis="z", up="y", centre=(0.0, 0.0, 0.0)):
     """Project points onto the drum's cross-section.
 
@@ -131,7 +99,7 @@ def cross_section(positions, axis="z", up="y", centre=(0.0, 0.0, 0.0)):
     h, u, a : (n,) arrays [m]
         Horizontal cross-section coordinate (up x axis), height, and position along the axis.
     """
-    p = _as_positions(positions)
+    p = checks.points(positions)
     c = np.asarray(centre, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise InputError(f"centre: expected a finite 3-vector, got {centre!r}")
@@ -240,12 +208,12 @@ def surface_highest(h, u, r, drum_radius, bin_width=None, gap=None, wall_reach=N
     u = np.ascontiguousarray(u, dtype=float)
     if h.ndim != 1 or u.shape != h.shape:
         raise InputError(f"h, u: expected two (n,) arrays of equal length, got {h.shape} and {u.shape}")
-    r = _as_radii(r, h.shape[0])
-    R = _positive(drum_radius, "drum_radius")
+    r = checks.radii(r, h.shape[0])
+    R = checks.positive(drum_radius, "drum_radius")
     if h.size == 0:
         raise InputError("positions: no particles to find a surface in")
     d = 2.0 * float(np.median(r))
-    width = 0.5 * d if bin_width is None else _positive(bin_width, "bin_width")
+    width = 0.5 * d if bin_width is None else checks.positive(bin_width, "bin_width")
     gap = 1.5 * d if gap is None else float(gap)
     reach = 1.5 * d if wall_reach is None else float(wall_reach)
     if not (math.isfinite(gap) and gap >= 0):
@@ -308,9 +276,9 @@ def occupancy_grid(h, u, r, drum_radius, cell=None):
     """
     h = np.ascontiguousarray(h, dtype=float)
     u = np.ascontiguousarray(u, dtype=float)
-    r = _as_radii(r, h.shape[0])
-    R = _positive(drum_radius, "drum_radius")
-    cell = float(np.median(r)) if cell is None else _positive(cell, "cell")
+    r = checks.radii(r, h.shape[0])
+    R = checks.positive(drum_radius, "drum_radius")
+    cell = float(np.median(r)) if cell is None else checks.positive(cell, "cell")
     n = max(int(math.ceil(2.0 * R / cell)), 1)
     edges = -R + cell * np.arange(n + 1)
     fine = np.zeros((n * _SUB, n * _SUB), dtype=np.uint8)
@@ -367,7 +335,7 @@ def surface_occupancy(h, u, r, drum_radius, cell=None, threshold=0.5, gap=None, 
     `threshold`: covered fraction at which a cell counts as solid (0 < threshold <= 1);
     `gap`, `wall_reach` [m] as in `surface_highest` (default 1.5 median diameters).
     """
-    r_arr = _as_radii(r, np.asarray(h).shape[0])
+    r_arr = checks.radii(r, np.asarray(h).shape[0])
     if not (0 < float(threshold) <= 1):
         raise InputError(f"threshold: {threshold!r} must be in (0, 1]")
     d = 2.0 * float(np.median(r_arr))
@@ -451,7 +419,7 @@ def fit_surface_line(h, height, drum_radius, central_fraction=0.6, direction=1,
     y = np.asarray(height, dtype=float)
     if h.shape != y.shape or h.ndim != 1:
         raise InputError(f"h, height: expected (n,) arrays of equal length, got {h.shape}, {y.shape}")
-    R = _positive(drum_radius, "drum_radius")
+    R = checks.positive(drum_radius, "drum_radius")
     f = float(central_fraction)
     if not (0 < f <= 1):
         raise InputError(f"central_fraction: {central_fraction!r} must be in (0, 1]")
@@ -625,9 +593,9 @@ def dynamic_angle(positions, radii, drum_radius, *, axis="z", up="y", centre=(0.
     bin_width, cell [m], threshold [-], gap, wall_reach [m], outlier_k [-]
         Estimator settings (see `surface_highest`, `surface_occupancy`, `fit_surface_line`).
     """
-    p = _as_positions(positions)
-    r = _as_radii(radii, p.shape[0])
-    R = _positive(drum_radius, "drum_radius")
+    p = checks.points(positions)
+    r = checks.radii(radii, p.shape[0])
+    R = checks.positive(drum_radius, "drum_radius")
     h, u, a = cross_section(p, axis=axis, up=up, centre=centre)
     notes = []
     if slab is not None:
@@ -661,9 +629,9 @@ def plot_cross_section(positions, radii, result: AngleResult, drum_radius, *, ve
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Circle
 
-    p = _as_positions(positions)
-    r = _as_radii(radii, p.shape[0])
-    R = _positive(drum_radius, "drum_radius")
+    p = checks.points(positions)
+    r = checks.radii(radii, p.shape[0])
+    R = checks.positive(drum_radius, "drum_radius")
     h, u, a = cross_section(p, axis=axis, up=up, centre=centre)
     keep = np.ones(h.size, dtype=bool) if result.slab is None else (a >= result.slab[0]) & (a <= result.slab[1])
     if ax is None:
@@ -672,7 +640,7 @@ def plot_cross_section(positions, radii, result: AngleResult, drum_radius, *, ve
     patches = [Circle((hh, uu), rr) for hh, uu, rr in zip(h[keep][order], u[keep][order], r[keep][order])]
     coll = PatchCollection(patches, linewidths=0.2, edgecolors="0.3")
     if velocities is not None:
-        v = _as_positions(velocities, "velocities")
+        v = checks.points(velocities, "velocities")
         if v.shape != p.shape:
             raise InputError(f"velocities: shape {v.shape} differs from positions {p.shape}")
         coll.set_array(np.linalg.norm(v, axis=1)[keep][order])

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from seedcal import checks
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 
@@ -389,12 +390,12 @@ def flow_metrics(positions, velocities, radii, drum_radius, omega, fit, *, axis=
     layer : float, optional
         Thickness of the surface layer below the line [m] (default 3 median diameters).
     """
-    from dem_core.angle import _as_positions, _as_radii, cross_section
-    p = _as_positions(positions)
-    v = _as_positions(velocities, "velocities")
+    from dem_core.angle import cross_section
+    p = checks.points(positions)
+    v = checks.points(velocities, "velocities")
     if v.shape != p.shape:
         raise InputError(f"velocities: shape {v.shape} differs from positions {p.shape}")
-    r = _as_radii(radii, p.shape[0])
+    r = checks.radii(radii, p.shape[0])
     if not (math.isfinite(omega) and omega != 0):
         raise InputError(f"omega: {omega!r} must be a non-zero angular velocity [rad/s]")
     R = float(drum_radius)

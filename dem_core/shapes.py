@@ -80,6 +80,7 @@ from dem_core.config import JIT, PARALLEL_JIT
 from dem_core.mass_properties import MassProperties, rigid_template, union_mass_properties
 from dem_core.state import RigidTemplate
 from seedcal import atomic
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 
@@ -105,16 +106,6 @@ def measured_seed() -> dict:
     sd = np.sqrt(np.array([p[k]["variance_printed"] for k in keys])) * 1e-3
     return {"mean": mean, "sd": sd, "density": float(p["density"]["value_kg_m3"]),
             "mass_per_seed": float(p["thousand_kernel_weight"]["value_g"]) * 1e-3 / 1000.0}
-
-
-def _positive(name, v):
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: not a number: {v!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise InputError(f"{name}: must be > 0, got {v!r}")
-    return v
 
 
 def _gmax(a):
@@ -144,7 +135,7 @@ class WedgeShape:
     def __post_init__(self):
         for name in ("length", "width", "thickness", "width_exponent", "thickness_exponent",
                      "cross_section"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, positive(getattr(self, name), name))
         if not self.length >= self.width >= self.thickness:
             raise InputError(f"shape: expected length >= width >= thickness, got "
                              f"{self.length:g}, {self.width:g}, {self.thickness:g} m")
@@ -427,9 +418,9 @@ def fit_template(shape: WedgeShape, n_spheres: int = 32, density: float | None =
     if not 1 <= n_spheres <= MAX_SPHERES:
         raise InputError(f"n_spheres: must be 1..{MAX_SPHERES}, got {n_spheres}")
     meas = measured_seed()
-    density = meas["density"] if density is None else _positive("density", density)
-    min_radius = min(_positive("min_radius", min_radius), 0.5 * shape.thickness)
-    g = shape.thickness / 60.0 if grid is None else _positive("grid", grid)
+    density = meas["density"] if density is None else positive(density, "density")
+    min_radius = min(positive(min_radius, "min_radius"), 0.5 * shape.thickness)
+    g = shape.thickness / 60.0 if grid is None else positive(grid, "grid")
     L, W, T = shape.length, shape.width, shape.thickness
     if g > T / 10:
         raise InputError(f"grid: {g:g} m is too coarse for a {T:g} m thickness (max T/10)")

@@ -53,6 +53,7 @@ from doe.campaign import (WorkerPools, check_where, nonneg_int, status_from_stor
 from doe.campaign_store import CampaignLock, CampaignStore, recorded_design_runs
 from doe.factors import Factor, check_factors
 from doe.plan import coded_column
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import stamp
@@ -193,16 +194,6 @@ def multifidelity_state(directory: str | os.PathLike) -> dict | None:
                 "state": json.loads(meta.get("multifidelity_state") or "null")}
 
 
-def _positive(v, what):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: {v!r} is not a number") from None
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{what}: must be a positive number, got {v!r}")
-    return x
-
-
 def _costs(costs, evaluators) -> dict:
     out = {}
     for level in LEVELS:
@@ -212,7 +203,7 @@ def _costs(costs, evaluators) -> dict:
         if c is None:
             raise InputError(f"costs: the {level} fidelity's CPU seconds per run are not known (give costs="
                              f"{{'{level}': S}}, or an evaluator with cpu_cost_s)")
-        out[level] = _positive(c, f"costs[{level!r}]")
+        out[level] = positive(c, f"costs[{level!r}]")
     if out["low"] >= out["high"]:
         raise InputError(f"costs: the low fidelity ({out['low']:g} s) must be cheaper than the high "
                          f"({out['high']:g} s)")
@@ -296,7 +287,7 @@ def run_multifidelity_campaign(directory: str | os.PathLike, factors: Sequence[F
             raise InputError("evaluators: give {'low': evaluator, 'high': evaluator}")
         ev = FidelityEvaluator(evaluators["low"], evaluators["high"])
     cost = _costs(costs, ev.evaluators)
-    budget_s = _positive(budget_s, "budget_s")
+    budget_s = positive(budget_s, "budget_s")
     if not callable(surrogate):
         raise InputError("surrogate: a factory surrogate(frame) -> model is needed")
     scfg = surrogate_config if surrogate_config is not None else getattr(surrogate, "config", None)

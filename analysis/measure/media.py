@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.measure.settings import _int, _pos
+from analysis.measure.settings import _int
+from seedcal.checks import positive
 from seedcal.errors import InputError
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
@@ -142,7 +143,7 @@ def iter_frames(paths, *, every=1, fps=None):
         raise InputError("paths: no image or video files given")
     every = _int(every, "every", 1)
     if fps is not None:
-        fps = _pos(fps, "fps")
+        fps = positive(fps, "fps")
     seq = 0
     for path in paths:
         frames, container_fps = _file_frames(path)

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from seedcal.atomic import atomic_path
+from seedcal import checks
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 
@@ -151,12 +152,12 @@ def render_drum(positions, radii, drum_radius, *, slab=None, front=None, size=32
     body : (n,) int array, optional
         Body (clump) of each sphere: each body gets its own shade (+-12 %), so seeds stand apart.
     """
-    from dem_core.angle import _as_positions, _as_radii, _positive, cross_section, slab_range
+    from dem_core.angle import cross_section, slab_range
 
-    p = _as_positions(positions)
-    r = _as_radii(radii, p.shape[0])
-    R = _positive(drum_radius, "drum_radius")
-    D = _positive(camera_distance, "camera_distance")
+    p = checks.points(positions)
+    r = checks.radii(radii, p.shape[0])
+    R = checks.positive(drum_radius, "drum_radius")
+    D = checks.positive(camera_distance, "camera_distance")
     if isinstance(size, (int, np.integer)):
         width = height = int(size)
     else:
@@ -166,7 +167,7 @@ def render_drum(positions, radii, drum_radius, *, slab=None, front=None, size=32
             raise InputError(f"size: expected an int or (width, height) [px], got {size!r}") from None
     if width < 16 or height < 16:
         raise InputError(f"size: {width} x {height} px is too small (need at least 16 x 16)")
-    rpx = 0.42 * min(width, height) if radius_px is None else _positive(radius_px, "radius_px")
+    rpx = 0.42 * min(width, height) if radius_px is None else checks.positive(radius_px, "radius_px")
     rim = float(rim_width)
     if not (math.isfinite(rim) and rim >= 0):
         raise InputError(f"rim_width: {rim_width!r} must be >= 0")

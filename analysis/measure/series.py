@@ -14,7 +14,8 @@ import pandas as pd
 from analysis.measure.figures import plot_angle_series, write_overlay
 from analysis.measure.frame import FrameAngle, _given_circle, _measure
 from analysis.measure.media import iter_frames
-from analysis.measure.settings import _pos, _settings
+from analysis.measure.settings import _settings
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.results import SummaryMixin
 from seedcal.atomic import check_writable
@@ -207,7 +208,7 @@ def measure(paths, *, circle=None, roi=None, every=1, fps=None, regime=None, rpm
     s = _settings(settings, kw)
     if (rpm is None) != (diameter is None):
         raise InputError("rpm, diameter: give both (for the Froude number) or neither")
-    froude = None if rpm is None else froude_number(_pos(rpm, "rpm"), _pos(diameter, "diameter"))
+    froude = None if rpm is None else froude_number(positive(rpm, "rpm"), positive(diameter, "diameter"))
     given = _given_circle(circle)
     if regime is not None and regime not in REGIMES:
         raise InputError(f"regime: {regime!r} is not one of {', '.join(REGIMES)}")

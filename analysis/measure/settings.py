@@ -5,22 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from seedcal.checks import positive
 from seedcal.errors import InputError
 
 FEATURES = ("lightness", "a", "b", "saturation")
 
 
 # validation helpers
-def _pos(value, name) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: {value!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{name}: {value!r} must be positive and finite")
-    return v
-
-
 def _int(value, name, lo) -> int:
     try:
         v = int(value)
@@ -100,7 +91,7 @@ class MeasureSettings:
         if self.direction not in (1, -1):
             raise InputError(f"direction: {self.direction!r} must be +1 or -1")
         _fraction(self.central_fraction, "central_fraction")
-        _pos(self.outlier_k, "outlier_k")
+        positive(self.outlier_k, "outlier_k")
         if not (math.isfinite(float(self.min_tolerance_px)) and float(self.min_tolerance_px) >= 0):
             raise InputError(f"min_tolerance_px: {self.min_tolerance_px!r} must be >= 0")
         if self.feature not in ("auto",) + FEATURES:
@@ -124,7 +115,7 @@ class MeasureSettings:
             if v is not None:
                 _int(v, name, 0)
         _fraction(self.min_separation, "min_separation", lo=0.0, lo_open=False)
-        _pos(self.max_valley, "max_valley")
+        positive(self.max_valley, "max_valley")
         if not (math.isfinite(float(self.min_contrast)) and float(self.min_contrast) >= 0):
             raise InputError(f"min_contrast: {self.min_contrast!r} must be >= 0")
         _fraction(self.min_fill, "min_fill", lo=0.0, lo_open=False)
@@ -132,7 +123,7 @@ class MeasureSettings:
         if not self.min_fill < self.max_fill:
             raise InputError(f"min_fill {self.min_fill!r} must be below max_fill {self.max_fill!r}")
         _fraction(self.min_circle_support, "min_circle_support", lo=0.0, lo_open=False)
-        _pos(self.s_shape, "s_shape")
+        positive(self.s_shape, "s_shape")
         _int(self.flatten, "flatten", 0)
         if self.max_radius_px is not None and not (math.isfinite(float(self.max_radius_px)) and self.max_radius_px >= 16):
             raise InputError(f"max_radius_px: {self.max_radius_px!r} must be >= 16 [px] (or None: full resolution)")
