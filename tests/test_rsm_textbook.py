@@ -247,3 +247,8 @@ def test_chemreact_blocked_predicted_r2_excludes_blocks():
     assert s["pred_r2"] == pytest.approx(1 - s["press"] / (ss_total - ss_block))
     assert round(s["pred_r2"], 3) == 0.973 and s["pred_r2"] < s["r2"]
     assert round(1 - s["press"] / ss_total, 3) == 0.992  # the old denominator, the blocks' SS in it
+    # the fit summary's quadratic row gives the same predicted R2 and PRESS as the ANOVA
+    from analysis.stats.fit_summary import fit_summary
+    quad = fit_summary(f).to_frame("model_summary").set_index("source").loc["Quadratic"]
+    assert quad["press"] == pytest.approx(s["press"], rel=1e-9)
+    assert quad["pred_r2"] == pytest.approx(s["pred_r2"], rel=1e-9)

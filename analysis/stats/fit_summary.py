@@ -18,8 +18,7 @@ order below (`compare_f_test`, F on the larger model's residual mean square and 
 lack-of-fit test (`compare_f_test` of the cell-means fit, `analysis.stats.anova.lack_of_fit_test`),
 leverage and PRESS (`OLSInfluence.hat_matrix_diag`, `ess_press`). R2 and adjusted R2 leave the
 blocks out as the ANOVA does (statsmodels' `rsquared` counts them); predicted R2 (none in
-statsmodels) is 1 - PRESS / SS_Cor-Total here (blocks in: for a blocked fit this is not the
-ANOVA's predicted R2, which leaves them out as R2 does).
+statsmodels) is 1 - PRESS / (SS_Cor-Total - SS_Block), the ANOVA's (Stat-Ease's) definition.
 """
 from __future__ import annotations
 
@@ -223,7 +222,7 @@ def fit_summary(data: pd.DataFrame | ResponseSurfaceFit, response: str | None = 
         if np.all(h < _LEVERAGE_ONE):
             press = float(infl.ess_press)
             stat["press"] = press
-            stat["pred_r2"] = 1.0 - press / ss_tot
+            stat["pred_r2"] = 1.0 - press / (ss_model + rss)   # blocks out, as R2 and the ANOVA
         else:
             notes.append(f"{_LABEL[order]}: case(s) with leverage 1, PRESS and predicted R2 not defined")
         summ.append(stat)
