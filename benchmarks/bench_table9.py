@@ -20,6 +20,9 @@ killed midway resumes from its checkpoint where the preset checkpoints). Then it
 
 ``python benchmarks/bench_table9.py --committed`` prints the table of every committed run
 (benchmarks/results/table9/<preset>_<reading>/run-N/result.json) without running anything.
+``python benchmarks/bench_table9.py --committed --paired BASE OTHER`` compares two committed
+set-ups run by run (the same run number: the same packing seed), e.g. one change of a contact
+parameter, with the mean difference, its standard error and a paired t-test.
 
 ``--runs`` evaluates a subset (e.g. the centre point and the four points at F = 0.3 and 0.5 at
 `reference` fidelity: ``--runs 1,2,3,5,8,10,14,15,16``... any run numbers of Table 9); the fit
@@ -249,9 +252,48 @@ def committed_summary(root: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def paired_differences(root: Path, base: str, other: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The committed runs of set-up `other` against those of `base` with the same run numbers
+    (the same packing seed: a paired comparison of one change), per run and summarised: mean
+    difference, its standard error and a paired t-test's p, for seedcal's angle and the steady
+    mean. A difference within the packings' own spread is no effect measured."""
+    from scipy import stats
+    runs = committed_runs(root)
+    a = runs[runs["set-up"] == base].set_index("run")
+    b = runs[runs["set-up"] == other].set_index("run")
+    if a.empty or b.empty:
+        raise SystemExit(f"bench_table9: no committed runs of {base if a.empty else other!r} under {root}")
+    common = sorted(set(a.index) & set(b.index))
+    if not common:
+        raise SystemExit(f"bench_table9: {base!r} and {other!r} have no run in common")
+    per = pd.DataFrame({"run": common, "F": a.loc[common, "F"].to_numpy(),
+                        "Table 9": a.loc[common, "table9_deg"].to_numpy(),
+                        f"angle, {base}": a.loc[common, "angle_deg"].to_numpy(),
+                        f"angle, {other}": b.loc[common, "angle_deg"].to_numpy(),
+                        f"steady mean, {base}": a.loc[common, "angle_mean_deg"].to_numpy(),
+                        f"steady mean, {other}": b.loc[common, "angle_mean_deg"].to_numpy(),
+                        "regimes": [f"{a.loc[r, 'regime']} / {b.loc[r, 'regime']}" for r in common]})
+    rows = []
+    for what, col in (("angle", "angle_deg"), ("steady mean", "angle_mean_deg")):
+        d = b.loc[common, col].to_numpy() - a.loc[common, col].to_numpy()
+        per[f"difference ({what})"] = d
+        n = len(d)
+        sem = float(np.std(d, ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
+        p = float(stats.ttest_rel(b.loc[common, col], a.loc[common, col]).pvalue) if n > 1 else float("nan")
+        rows.append({"definition": what, "pairs": n, "mean difference [deg]": float(d.mean()),
+                     "s.e. [deg]": sem, "paired t p": p})
+    return per, pd.DataFrame(rows)
+
+
 def main(argv=None) -> int:
     if argv is None and sys.argv[1:2] == ["--committed"]:
         root = ROOT / "benchmarks" / "results" / "table9"
+        if sys.argv[2:3] == ["--paired"]:
+            if len(sys.argv) != 5:
+                raise SystemExit("usage: bench_table9.py --committed --paired BASE OTHER (set-up folders)")
+            per, summary = paired_differences(root, sys.argv[3], sys.argv[4])
+            print(markdown(per) + "\n\n" + markdown(summary))
+            return 0
         print(committed_table(root) + "\n\n" + markdown(committed_summary(root)))
         return 0
     from doe.campaign import campaign_results, run_campaign, run_dir_of

@@ -91,3 +91,21 @@ def test_f_effect_from_the_four_matched_pairs_is_the_fits_f_coefficient():
     est1, n1 = B.f_effect_from_pairs(one)
     assert n1 == 1 and est1 == pytest.approx((48.18 - 38.06) / 2)
     assert B.f_effect_from_pairs(runs[runs["run"].isin([3, 7])]) == (None, 0)
+
+
+def test_paired_differences_of_two_committed_set_ups(tmp_path):
+    t9 = B.table9().set_index("run")
+    shifts = {1: 1.0, 3: 2.0, 16: 3.0}
+    for run, d in shifts.items():
+        _fake_committed_run(tmp_path / "base", run, float(t9.loc[run, "angle_deg"]))
+        _fake_committed_run(tmp_path / "changed", run, float(t9.loc[run, "angle_deg"]) + d)
+    _fake_committed_run(tmp_path / "base", 5, 40.0)               # not in the other set-up: left out
+    per, summary = B.paired_differences(tmp_path, "base", "changed")
+    assert per["run"].tolist() == [1, 3, 16]
+    assert per["difference (angle)"].tolist() == pytest.approx([1.0, 2.0, 3.0])
+    s = summary.set_index("definition")
+    assert s.loc["angle", "pairs"] == 3 and s.loc["angle", "mean difference [deg]"] == pytest.approx(2.0)
+    assert s.loc["angle", "s.e. [deg]"] == pytest.approx(1.0 / np.sqrt(3))
+    assert s.loc["angle", "paired t p"] == pytest.approx(0.0742, abs=1e-3)   # t = 2 sqrt(3), 2 df
+    with pytest.raises(SystemExit, match="no committed runs"):
+        B.paired_differences(tmp_path, "base", "absent")
