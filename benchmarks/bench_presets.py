@@ -103,7 +103,7 @@ def estimate(preset, sets):
     """Particles, spheres, recommended step and sphere-steps of a preset, from its set-up only
     (templates, the auto count before the fill's overfill and trim, the engine's time step)."""
     import numpy as np
-    from dem_core import simulate as S
+    from dem_core.simulate import configure as S
     from dem_core.filling import insert_bodies, particle_templates
     from dem_core.presets import load_config
     cfg = load_config(preset, sets=sets)
@@ -119,7 +119,7 @@ def estimate(preset, sets):
     n = filling.seed_count(drum, ps.mean_volume_m3) if count == "auto" else int(count)
     bodies = ps.with_count(n, rng)
     # (the bodies one insertion places are enough for the engine's step; a deep fill goes in in
-    # waves, simulate._insert_bed, and jams in a single insertion: the counts are of all n)
+    # waves, dem_core.simulate.bed._insert_bed, and jams in a single insertion: the counts are of all n)
     st = insert_bodies(bodies, drum.radius, drum.length, rng, materials=table.index(mat), min_count=0)
     eng = S._build_engine(st, table, S._walls(drum), S._engine_config(cfg))
     total = cfg["time.fill_s"] + cfg["time.duration_s"]

@@ -56,7 +56,8 @@ def test_a_fill_beyond_one_insertion_goes_in_waves_to_its_count():
 def test_a_fill_that_fits_one_insertion_is_that_insertion_draw_for_draw():
     cfg = load_config("smoke", sets=TINY + ["drum.fill_basis=bulk"], seed=3)
     state, parts = initial_bed(cfg)
-    from dem_core.simulate import _draw_particles, _interactions
+    from dem_core.simulate.bed import _draw_particles
+    from dem_core.simulate.configure import _interactions
     rng = np.random.default_rng(3)
     ps, min_count = _draw_particles(cfg, cfg.drum(), cfg.filling(), _interactions(cfg, cfg.drum()), rng)
     direct = F.insert_bodies(ps, cfg.drum().radius, cfg.drum().length, rng, min_count=min_count,

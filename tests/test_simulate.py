@@ -131,16 +131,16 @@ def test_killed_run_resumes_from_its_checkpoint(tiny, tmp_path, monkeypatch):
 def test_each_turning_checkpoint_carries_the_wall_time_so_far(tiny, tmp_path, monkeypatch):
     # a run resumed from a checkpoint written while turning reports sphere-steps per second over
     # all its steps: the checkpoint must hold the turning's wall time up to there, not only the fill's
-    import dem_core.simulate as S
+    import dem_core.simulate.run as R
+    from dem_core.simulate.checkpoint import _save_checkpoint as save
     cfg, _, _ = tiny
     saved = []
-    save = S._save_checkpoint
 
     def record(path, engine, run, cfg_hash, engine_wall_s=None, phase="turning"):
         save(path, engine, run, cfg_hash, engine_wall_s, phase)
         saved.append((phase, float(np.load(path)["engine_wall_s"])))
 
-    monkeypatch.setattr(S, "_save_checkpoint", record)
+    monkeypatch.setattr(R, "_save_checkpoint", record)   # the name simulate_drum calls
     slept = []
 
     def slow(t_turn, done, total):
@@ -349,29 +349,29 @@ def test_streamed_analysis_equals_analyse_frames_on_the_dumps(tiny, tmp_path):
 
 
 def test_progress_bar_line(capsys):
-    from dem_core.simulate import _Progress
-    bar = _Progress(4.0, True)
+    from seedcal.progress import SimulationProgress
+    bar = SimulationProgress(4.0, tty=True)    # the bar, whatever stderr is (captured here)
     bar(1.0, 1.0, "filling", force=True)
     bar(3.0, 3.0, "turning", force=True)
     bar.close()
     err = capsys.readouterr().err
     # one carriage-returned line per update: simulated time of the total, elapsed, ETA
-    assert err.count("\r") == 2 and err.endswith("\n")
-    assert "turning  t =   3.000 s of 4 s" in err and "ETA" in err and "#" * 22 in err
-    quiet = _Progress(4.0, False)
+    assert err.count("\r") == 2 and err.endswith("\n") and err.count("\n") == 1
+    assert "turning  t =   3.000 s of 4 s" in err and "ETA" in err
+    assert "[" + "#" * 22 + "." * 8 + "] turning" in err          # 3 of 4 s: 22 of 30
+    quiet = SimulationProgress(4.0, enabled=False, tty=True)
     quiet(1.0, 1.0, "filling", force=True)
     quiet.close()
     assert capsys.readouterr().err == ""
 
 
-def test_progress_log_lines_and_an_eta_from_this_process_rate(capsys, monkeypatch):
+def test_progress_log_lines_and_an_eta_from_this_process_rate(capsys):
     # stderr not a terminal (a run in the background): plain lines, none before one interval;
     # a run resumed at 6 of 10 s that then does 1 simulated s in 10 wall s has 30 s left, not
     # the 4.3 s that the whole 7 simulated seconds over those 10 s would give
-    import dem_core.simulate as S
+    from seedcal.progress import LOG_EVERY_S, SimulationProgress
     clock = [100.0]
-    monkeypatch.setattr(S.time, "perf_counter", lambda: clock[0])
-    log = S._Progress(10.0, False, log=True)
+    log = SimulationProgress(10.0, tty=False, clock=lambda: clock[0])
     log(6.0, 6.0, "turning")
     clock[0] = 110.0
     log(7.0, 7.0, "turning")
@@ -380,7 +380,24 @@ def test_progress_log_lines_and_an_eta_from_this_process_rate(capsys, monkeypatc
     log.close()
     err = capsys.readouterr().err
     assert "\r" not in err and err.count("\n") == 1
-    assert "turning t = 7 s of 10 s (70.0 %), 10 s elapsed, ETA 30 s (" in err
-    clock[0] = 110.0 + S._LOG_EVERY_S + 1
+    assert err.startswith("seedcal simulate: turning t = 7 s of 10 s (70.0 %), 10 s elapsed, ETA 30 s (")
+    clock[0] = 110.0 + LOG_EVERY_S - 1
+    log(7.5, 7.5, "turning")
+    assert capsys.readouterr().err == ""            # within the interval since the forced line
+    clock[0] = 110.0 + LOG_EVERY_S + 1
     log(8.0, 8.0, "turning")
-    assert "ETA " in capsys.readouterr().err
+    assert "t = 8 s of 10 s (80.0 %)" in capsys.readouterr().err
+
+
+def test_simulate_drum_chooses_its_progress_reporter(capsys):
+    # progress=None: a bar on a terminal, else log lines; True: the bar; False and a callable: none
+    from dem_core.simulate.run import _progress
+    seen = []
+    for progress, tty, enabled in ((None, False, True), (True, True, True), (False, True, False)):
+        bar, user = _progress(progress, 5.0)
+        assert (bar.tty, bar.enabled, user) == (tty, enabled, None), progress
+    bar, user = _progress(lambda *a: seen.append(a), 5.0)
+    assert not bar.enabled and user is not None
+    bar(1.0, 1.0, "filling", force=True)
+    user(0.0, 1.0, 5.0)
+    assert capsys.readouterr().err == "" and seen == [(0.0, 1.0, 5.0)]
