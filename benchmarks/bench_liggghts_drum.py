@@ -301,7 +301,7 @@ def filled_engine(cfg_sets):
     from dem_core.presets import load_config
     cfg = load_config("quick", sets=cfg_sets)
     drum = cfg.drum()
-    table = S._interactions(cfg, drum)
+    table = S.interaction_table(cfg, drum)
     rng = np.random.default_rng(int(cfg["run.seed"]))
     mat = cfg["particles.material"]
     parts = particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
@@ -313,8 +313,8 @@ def filled_engine(cfg_sets):
     state = insert_bodies(parts, drum.radius, drum.length, rng, materials=table.index(mat), **kw)
     # the fill on one thread: parallel regions crawl on an oversubscribed machine (and the bed is
     # the same for any thread count)
-    ecfg = replace(S._engine_config(cfg), threads=1)
-    eng = S._build_engine(state, table, S._walls(drum), ecfg)
+    ecfg = replace(S.engine_config(cfg), threads=1)
+    eng = S.build_engine(state, table, S.drum_walls(drum), ecfg)
     full = eng.walls.omega.copy()
     dt = eng.dt_s
     t0 = time.perf_counter()

@@ -108,7 +108,7 @@ def estimate(preset, sets):
     from dem_core.presets import load_config
     cfg = load_config(preset, sets=sets)
     drum, filling = cfg.drum(), cfg.filling()
-    table = S._interactions(cfg, drum)
+    table = S.interaction_table(cfg, drum)
     rng = np.random.default_rng(cfg["run.seed"])
     mat = cfg["particles.material"]
     ps = particle_templates(cfg["particles.shape"], spheres_per_seed=cfg["particles.spheres_per_seed"],
@@ -121,7 +121,7 @@ def estimate(preset, sets):
     # (the bodies one insertion places are enough for the engine's step; a deep fill goes in in
     # waves, dem_core.simulate.bed._insert_bed, and jams in a single insertion: the counts are of all n)
     st = insert_bodies(bodies, drum.radius, drum.length, rng, materials=table.index(mat), min_count=0)
-    eng = S._build_engine(st, table, S._walls(drum), S._engine_config(cfg))
+    eng = S.build_engine(st, table, S.drum_walls(drum), S.engine_config(cfg))
     total = cfg["time.fill_s"] + cfg["time.duration_s"]
     steps = total / eng.dt_s
     ts = eng.time_step

@@ -57,9 +57,9 @@ def test_a_fill_that_fits_one_insertion_is_that_insertion_draw_for_draw():
     cfg = load_config("smoke", sets=TINY + ["drum.fill_basis=bulk"], seed=3)
     state, parts = initial_bed(cfg)
     from dem_core.simulate.bed import _draw_particles
-    from dem_core.simulate.configure import _interactions
+    from dem_core.simulate.configure import interaction_table
     rng = np.random.default_rng(3)
-    ps, min_count = _draw_particles(cfg, cfg.drum(), cfg.filling(), _interactions(cfg, cfg.drum()), rng)
+    ps, min_count = _draw_particles(cfg, cfg.drum(), cfg.filling(), interaction_table(cfg, cfg.drum()), rng)
     direct = F.insert_bodies(ps, cfg.drum().radius, cfg.drum().length, rng, min_count=min_count,
                              periodic=True)
     assert np.array_equal(state.body_pos, direct.body_pos)

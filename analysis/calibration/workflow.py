@@ -460,7 +460,7 @@ def calibrate(directory: str | os.PathLike, evaluator: Callable | None = None, *
     report : bool
         Write ``report.html`` (and ``calibration.json`` always).
     progress : callable, optional
-        ``progress(stage_name) -> progress(finished, failed)`` callable (e.g. a ProgressBar).
+        ``progress(stage_name) -> progress(finished, failed)`` callable (e.g. a `seedcal.progress.RunProgress`).
     alpha : float
         1 - confidence level of intervals.
     if_unreachable : {"closest", "error"}

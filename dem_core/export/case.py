@@ -165,7 +165,7 @@ def _engine_time_step(cfg, table, walls, particles, material_id) -> float:
     drum = cfg.drum()
     state = insert_bodies(one_each, drum.radius, drum.length, np.random.default_rng(0),
                           materials=material_id)
-    return S._build_engine(state, table, walls, S._engine_config(cfg)).dt_s
+    return S.build_engine(state, table, walls, S.engine_config(cfg)).dt_s
 
 
 def export_case(config=None, *, calibration: Mapping | None = None, calibration_warning: str | None = None
@@ -185,7 +185,7 @@ def export_case(config=None, *, calibration: Mapping | None = None, calibration_
     from dem_core import presets
     from dem_core import simulate as S
 
-    cfg = S._config(config)
+    cfg = S.resolve_config(config)
     applied, warning = {}, calibration_warning
     if calibration is not None:
         if not isinstance(calibration, Mapping):
@@ -198,11 +198,11 @@ def export_case(config=None, *, calibration: Mapping | None = None, calibration_
         cfg = presets.SimulationConfig(preset=cfg.preset, values=values, sources=sources)
     drum, filling = cfg.drum(), cfg.filling()
     notes = [warning] if warning else []
-    table = S._interactions(cfg, drum)       # the simulation's table (validates the materials)
-    walls = S._walls(drum)
+    table = S.interaction_table(cfg, drum)       # the simulation's table (validates the materials)
+    walls = S.drum_walls(drum)
     particle = cfg["particles.material"]
     # the simulation's first draws from its seed: the same templates
-    particles = S._draw_templates(cfg, table, np.random.default_rng(int(cfg["run.seed"])))
+    particles = S.draw_templates(cfg, table, np.random.default_rng(int(cfg["run.seed"])))
     count = cfg["particles.count"]
     if count == "auto":
         count = filling.seed_count(drum, particles.mean_volume_m3)

@@ -54,7 +54,7 @@ radius of the pair, over the touching pairs of every frame (mean) and their larg
 ``sphere_steps_per_s`` = spheres x steps / wall time spent in the engine (fill and turning).
 
 Modules: `run` (`simulate_drum`, phase by phase), `result` (`DrumResult`, `Stopped`),
-`configure` (the configuration, interaction table, walls and engine; `phase_steps`;
+`configure` (`resolve_config`, `interaction_table`, `drum_walls`, `engine_config`, `build_engine`; `phase_steps`;
 `drum_slip_criterion`), `bed` (the particles drawn, their insertion in waves, `initial_bed`),
 `checkpoint` (`CHECKPOINT_NAME`, save, load, restore), `snapshot` (the cross-section PNGs);
 progress on stderr is `seedcal.progress.SimulationProgress`.
@@ -66,10 +66,10 @@ from dem_core.simulate.checkpoint import CHECKPOINT_NAME
 from dem_core.simulate.configure import drum_slip_criterion, phase_steps
 from dem_core.simulate.result import DrumResult, Stopped
 from dem_core.simulate.run import simulate_drum
-# the set-up `dem_core.export.case` and benchmarks/bench_liggghts_drum.py call by these names
-from dem_core.simulate.bed import _draw_templates  # noqa: F401
-from dem_core.simulate.configure import (_build_engine, _config, _engine_config, _interactions,  # noqa: F401
-                                         _walls)
+# the set-up shared with `dem_core.export` (the same table, walls, engine and templates a run uses)
+from dem_core.simulate.bed import draw_templates
+from dem_core.simulate.configure import build_engine, drum_walls, engine_config, interaction_table, resolve_config
 
 __all__ = ["DrumResult", "simulate_drum", "drum_slip_criterion", "Stopped", "CHECKPOINT_NAME",
-           "phase_steps", "initial_bed"]
+           "phase_steps", "initial_bed", "resolve_config", "interaction_table", "drum_walls", "engine_config",
+           "build_engine", "draw_templates"]

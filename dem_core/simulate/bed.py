@@ -7,16 +7,16 @@ import math
 
 import numpy as np
 
-from dem_core.simulate.configure import _build_engine, _config, _engine_config, _interactions, _walls
+from dem_core.simulate.configure import build_engine, resolve_config, engine_config, interaction_table, drum_walls
 from seedcal.errors import InputError
 
-__all__ = ["initial_bed"]
+__all__ = ["initial_bed", "draw_templates"]
 _RESETTLE_S = 0.1                   # settling after the bed was trimmed to the fill ratio [s]
 _WAVE_SETTLE_S = 0.3                # settling of each insertion wave before the next (a drop across a 150 mm drum takes 0.17 s) [s]
 _MAX_WAVES = 12                     # insertion waves before a fill that does not fit is refused
 
 
-def _draw_templates(cfg, table, rng):
+def draw_templates(cfg, table, rng):
     """The particle templates (`dem_core.filling.particle_templates`), the first draws from `rng`
     of a run: an export drawing them from the same seed gets the simulation's templates."""
     from dem_core.filling import particle_templates
@@ -33,7 +33,7 @@ def _draw_particles(cfg, drum, filling, table, rng, count=None):
     bed to the fill ratio later (`dem_core.filling`, 4b) and accepts a jam at min_count.
     `count` (an int) overrides ``particles.count``."""
     from dem_core.filling import FILL_OVERFILL
-    particles = _draw_templates(cfg, table, rng)
+    particles = draw_templates(cfg, table, rng)
     count = cfg["particles.count"] if count is None else int(count)
     trim = count == "auto" and filling.basis == "bulk"   # a solid fill is its count: never trimmed
     if count == "auto" and not trim:
@@ -69,8 +69,8 @@ def _insert_bed(cfg, drum, table, particles, rng, min_count):
     placed = state.n_bodies
     waves, settled_s = 1, 0.0
     while placed < particles.n_bodies and waves < _MAX_WAVES:
-        ecfg = _engine_config(cfg)
-        engine = _build_engine(state, table, _walls(drum), ecfg)
+        ecfg = engine_config(cfg)
+        engine = build_engine(state, table, drum_walls(drum), ecfg)
         engine.walls.omega[...] = 0.0
         n_steps = max(1, int(round(_WAVE_SETTLE_S / engine.dt_s)))
         engine.run(n_steps)
@@ -123,9 +123,9 @@ def initial_bed(config=None, count=None):
     order, so another code can start from seedcal's own insertion (`dem_core.export`). `count`
     (an int) overrides ``particles.count``: with ``auto`` seedcal overfills and trims its settled
     bed, which another code cannot, so a deck passes its own count (then not simulate's bed)."""
-    cfg = _config(config)
+    cfg = resolve_config(config)
     drum = cfg.drum()
-    table = _interactions(cfg, drum)
+    table = interaction_table(cfg, drum)
     rng = np.random.default_rng(int(cfg["run.seed"]))
     particles, min_count = _draw_particles(cfg, drum, cfg.filling(), table, rng, count)
     state, particles, _ = _insert_bed(cfg, drum, table, particles, rng, min_count)

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from seedcal.errors import InputError
 
-__all__ = ["phase_steps", "drum_slip_criterion"]
+__all__ = ["resolve_config", "interaction_table", "drum_walls", "engine_config", "build_engine", "phase_steps",
+           "drum_slip_criterion"]
 _RAMP_EVERY_S = 1e-3                # spin-up ramp update and observer interval [s]
 
 
-def _config(config):
+def resolve_config(config):
+    """`config` as a `dem_core.presets.SimulationConfig`: a preset name is loaded, None is smoke."""
     from dem_core import presets
     if isinstance(config, str):
         return presets.load_config(config)
@@ -21,7 +23,9 @@ def _config(config):
     return config
 
 
-def _interactions(cfg, drum):
+def interaction_table(cfg, drum):
+    """The run's `dem_core.materials.InteractionTable`: the configured pair set with the run's
+    material overrides; every material the particles, wall and caps name must be in it."""
     from dem_core.materials import InteractionTable
     table = InteractionTable.default(cfg["interactions.pairs"])
     for name, value in cfg.material_overrides():
@@ -47,12 +51,14 @@ def _interactions(cfg, drum):
     return table
 
 
-def _walls(drum):
+def drum_walls(drum):
     """The drum's walls: cylinder and end caps, or the cylinder alone for a periodic slice."""
     return drum.walls()
 
 
-def _engine_config(cfg):
+def engine_config(cfg):
+    """The `dem_core.engine.EngineConfig` of a configuration (step, periodic axis, gravity, laws,
+    threads)."""
     from dem_core.engine import EngineConfig
     dt = cfg["time.dt_s"]
     threads = cfg["engine.threads"]
@@ -67,7 +73,8 @@ def _engine_config(cfg):
                         threads=None if threads == "auto" else int(threads))
 
 
-def _build_engine(state, table, walls, ecfg):
+def build_engine(state, table, walls, ecfg):
+    """The `dem_core.engine.Engine` of a run; a time-step error names ``time.dt_s``."""
     from dem_core.engine import Engine
     try:
         return Engine(state, table, walls, ecfg)
@@ -109,10 +116,10 @@ def drum_slip_criterion(config=None, *, table=None, fill_ratio=None, target_angl
     for a solid fill its estimate at the assumed packing fraction)."""
     from dem_core.slip import slip_criterion
     from seedcal import data
-    cfg = _config(config)
+    cfg = resolve_config(config)
     drum = cfg.drum()
     filling = cfg.filling()
-    table = _interactions(cfg, drum) if table is None else table
+    table = interaction_table(cfg, drum) if table is None else table
     mu_w = table.pair(cfg["particles.material"], drum.wall_material).static_friction
     target = data.load_properties("target_angle")["angle_deg"] if target_angle_deg is None else target_angle_deg
     basis = ("settled" if fill_ratio is not None else

@@ -19,8 +19,8 @@ from dem_core.simulate.bed import (_RESETTLE_S, _draw_particles, _dump_positions
                                    _placed, _replace_bed_notes, _sphere_velocities)
 from dem_core.simulate.checkpoint import (CHECKPOINT_NAME, _load_checkpoint, _parts, _parts_note, _restore,
                                           _save_checkpoint)
-from dem_core.simulate.configure import (_build_engine, _config, _engine_config, _interactions, _steps_of,
-                                         _walls, drum_slip_criterion, phase_steps)
+from dem_core.simulate.configure import (build_engine, resolve_config, engine_config, interaction_table, _steps_of,
+                                         drum_walls, drum_slip_criterion, phase_steps)
 from dem_core.simulate.result import DrumResult, Stopped
 from dem_core.simulate.snapshot import _draw_snapshot, _snapshot_data
 from seedcal.errors import InputError
@@ -92,21 +92,21 @@ class _Run:
 def _prepare(config, out_dir, resume, stop):
     """The configuration checked and resolved, the bed drawn and inserted (or a checkpoint's
     loaded), the engine built, the step counts: (`_Plan`, `_Run`)."""
-    cfg = _config(config)
+    cfg = resolve_config(config)
     drum = cfg.drum()
     filling = cfg.filling()
     slab = cfg.angle_slab()
     seed = int(cfg["run.seed"])
     cfg_hash = cfg.config_hash()
     notes = []
-    table = _interactions(cfg, drum)
+    table = interaction_table(cfg, drum)
     if drum.periodic:
         notes.append(f"drum.periodic: a {1e3 * drum.length:g} mm axial slice of a long drum with a periodic "
                      f"axial boundary (no end caps); the angle is measured on the whole slice")
     slip_before = drum_slip_criterion(cfg, table=table)
     notes.append(slip_before.note)
-    ecfg = _engine_config(cfg)
-    walls = _walls(drum)
+    ecfg = engine_config(cfg)
+    walls = drum_walls(drum)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         try:
@@ -138,7 +138,7 @@ def _prepare(config, out_dir, resume, stop):
         if wave_note:
             notes.append(wave_note)
         count = particles.n_bodies
-    engine = _build_engine(state, table, walls, ecfg)
+    engine = build_engine(state, table, walls, ecfg)
     dt = engine.dt_s
     full_omega = engine.walls.omega.copy()
     state = engine.state
@@ -314,7 +314,7 @@ def _trim(p, r):
     r.particles = ParticleSet(particles.templates, particles.body_template[keep], particles.shape,
                               particles.sizes_m, particles.volumes_m3, particles.density, particles.notes)
     r.ecfg = replace(r.ecfg, dt_s=p.dt)
-    r.engine = _build_engine(r.state, p.table, p.walls, r.ecfg)
+    r.engine = build_engine(r.state, p.table, p.walls, r.ecfg)
     r.engine.walls.omega[...] = 0.0
     r.engine.step, r.engine.time_s = step, step * p.dt
     return (f"filling: {int(p.count)} particles inserted (up to {100 * FILL_OVERFILL:.0f} % over the "
