@@ -92,8 +92,8 @@ from dem_core.contact.hertz_mindlin import TANGENTIAL_LIMIT_ALIASES, TANGENTIAL_
 from dem_core.contact.rolling import ROLLING_MODELS
 from dem_core import neighbours
 from dem_core.materials import InteractionTable
-from dem_core.forces import (CROSS_COLUMNS, _forces, body_arrays, owner_arrays, pair_constants, sphere_arrays,
-                             tables_of, wall_state)
+from dem_core.forces import (CROSS_COLUMNS, WALL_ROLLING, _forces, body_arrays, owner_arrays, pair_constants,
+                             sphere_arrays, tables_of, wall_state)
 from dem_core.kernel_args import BodySums, PairList
 from dem_core.rigid_body import _wrap_bodies
 from dem_core.step import _advance
@@ -131,6 +131,9 @@ class EngineConfig:
             Neither setting changes a result bit (a pair not touching adds nothing), only
             the speed.
         rolling_model (str): ``edem_standard`` (default, as the study's EDEM), ``edem_rvd``, ``cdt``.
+        wall_rolling (str): rolling friction at a wall acts on the body's ``own`` angular
+            velocity (default, EDEM's and LIGGGHTS's convention) or on it ``relative`` to the
+            wall's rotation (`dem_core.forces.WALL_ROLLING`).
         tangential_limit (str): the Coulomb limit of the tangential force
             (`dem_core.contact.hertz_mindlin`): ``coulomb_capped`` (default: spring + damping
             never above mu_s max(F_n, 0)), ``liggghts_truncate_spring`` (LIGGGHTS 3.8, for the
@@ -161,6 +164,7 @@ class EngineConfig:
     skin_m: float | None = None
     neighbour_method: str = "auto"
     rolling_model: str = "edem_standard"
+    wall_rolling: str = "own"
     tangential_limit: str = "coulomb_capped"
     clip_attractive: bool = False
     impact_speed_m_s: float = 2.5
@@ -187,6 +191,8 @@ class EngineConfig:
                              f"bodies, spheres")
         if self.rolling_model not in ROLLING_MODELS:
             raise InputError(f"rolling_model: {self.rolling_model!r} is not one of {', '.join(ROLLING_MODELS)}")
+        if self.wall_rolling not in WALL_ROLLING:
+            raise InputError(f"wall_rolling: {self.wall_rolling!r} is not one of {', '.join(WALL_ROLLING)}")
         limit = TANGENTIAL_LIMIT_ALIASES.get(self.tangential_limit, self.tangential_limit)
         if not isinstance(limit, str) or limit not in TANGENTIAL_LIMITS:
             raise InputError(f"tangential_limit: {self.tangential_limit!r} is not one of "
@@ -442,7 +448,7 @@ class Engine:
         owners = self._owners()   # before self.cross_out is read: it may size that buffer
         return (body_arrays(st), sphere_arrays(st, self.ref_pos),
                 PairList(pairs=self.pairs, hist=self.pair_history, overlap=self.pair_overlap, const=self.pair_const),
-                owner_arrays(owners, self.cross_out), wall_state(self.walls, self.wall_history, self.wall_near),
+                owner_arrays(owners, self.cross_out), wall_state(self.walls, self.wall_history, self.wall_near, self.config.wall_rolling),
                 tables_of(it), bool(self.config.clip_attractive), self._limit_mode, self._rolling,
                 BodySums(force=self.force, torque=self.torque, contacts=self.contacts, overlap=self.overlap,
                          approach=self.approach))

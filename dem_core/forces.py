@@ -72,7 +72,12 @@ from dem_core.rigid_body import _kick_body, _move_body
 from dem_core.walls import _wall_contact
 from seedcal.errors import InputError
 
-__all__ = ["compute_forces", "pair_constants", "CROSS_COLUMNS", "PAIR_CONSTANT_COLUMNS"]
+__all__ = ["compute_forces", "pair_constants", "CROSS_COLUMNS", "PAIR_CONSTANT_COLUMNS", "WALL_ROLLING"]
+
+# rolling friction at a wall: on the body's own angular velocity (EDEM's and LIGGGHTS's
+# convention: a seed turning with the drum wall meets a rolling torque although it does not roll
+# on it) or on its angular velocity relative to the wall's rotation (no torque then)
+WALL_ROLLING = {"own": 0.0, "relative": 1.0}
 
 # cross_out (c, CROSS_COLUMNS), one row per crossing pair of `neighbours.pair_owners`, written
 # only while the pair touches (its pair_overlap > 0 says the row is current): F on body i (0:3;
@@ -230,6 +235,7 @@ def _forces(dt, kick_h, gx, gy, gz, period, bodies, spheres, pair_list, owners, 
     wall_kind, wall_point, wall_normal, wall_radius = walls.kind, walls.point, walls.normal, walls.radius
     wall_velocity, wall_omega, wall_origin = walls.velocity, walls.omega, walls.origin
     wall_material, wall_hist, wall_near = walls.material, walls.hist, walls.near
+    rolling_relative = walls.rolling_relative
     e_eff, g_eff, beta, mu_s, mu_r = tables.e_eff, tables.g_eff, tables.beta, tables.mu_s, tables.mu_r
     body_force, body_torque, body_contacts = sums.force, sums.torque, sums.contacts
     body_overlap, body_approach = sums.overlap, sums.approach
@@ -386,10 +392,19 @@ def _forces(dt, kick_h, gx, gy, gz, period, bodies, spheres, pair_list, owners, 
                     wall_hist[s, w, 1] = sy
                     wall_hist[s, w, 2] = sz
                     lever2 = ax * ax + ay * ay + az * az
-                    # the wall is side j with zero angular velocity (EDEM and LIGGGHTS use the
-                    # particle's own angular velocity against a wall); CDT lever r - delta/2
+                    # the wall is side j with zero angular velocity: EDEM and LIGGGHTS use the
+                    # particle's own angular velocity against a wall ("own"); "relative" takes
+                    # it relative to the wall's rotation; CDT lever r - delta/2
+                    if rolling_relative != 0.0:
+                        rwx = wbx - wall_omega[w, 0]
+                        rwy = wby - wall_omega[w, 1]
+                        rwz = wbz - wall_omega[w, 2]
+                    else:
+                        rwx = wbx
+                        rwy = wby
+                        rwz = wbz
                     tix, tiy, tiz, tjx, tjy, tjz = _rolling_torques(
-                        rolling_model, mu_r[matb, mw], fn, fn_el, nx, ny, nz, wbx, wby, wbz,
+                        rolling_model, mu_r[matb, mw], fn, fn_el, nx, ny, nz, rwx, rwy, rwz,
                         0.0, 0.0, 0.0, lever2, lever2, r, r - 0.5 * delta)
                     fbx += fx
                     fby += fy
@@ -418,7 +433,7 @@ def _forces(dt, kick_h, gx, gy, gz, period, bodies, spheres, pair_list, owners, 
 def compute_forces(state, pairs, pair_history, walls, wall_history, interactions, dt: float,
                    gravity=(0.0, 0.0, -9.81), clip_attractive: bool = False,
                    limit_mode: int = LIMIT_COULOMB_CAPPED, rolling_model: int = 0, pair_index=None,
-                   period: float = 0.0):
+                   period: float = 0.0, wall_rolling: str = "own"):
     """Force and torque on every body for the current positions and velocities (one step).
 
     Args:
@@ -436,6 +451,8 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
             current Numba thread count when None).
         period: axial period along z [m] (0: not periodic): each pair is taken between sphere
             i and the nearest image of sphere j (`dem_core.neighbours`).
+        wall_rolling: rolling friction at a wall acts on the body's ``own`` angular velocity
+            (EDEM, LIGGGHTS) or on it ``relative`` to the wall's (`WALL_ROLLING`).
 
     Returns (force (nb,3) [N], torque (nb,3) [N m], contacts (nb,) int32, pair overlap (m,) [m],
     0 for a pair not touching).
@@ -470,7 +487,8 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
             body_arrays(state), sphere_arrays(state, state.sphere_pos),
             PairList(pairs=pairs, hist=pair_history, overlap=pair_overlap, const=pair_const),
             owner_arrays(pair_index, cross_out),
-            wall_state(walls, wall_history, np.ones((ns, walls.n), dtype=np.bool_)), tables_of(interactions),
+            wall_state(walls, wall_history, np.ones((ns, walls.n), dtype=np.bool_), wall_rolling),
+            tables_of(interactions),
             bool(clip_attractive), int(limit_mode), int(rolling_model),
             BodySums(force=force, torque=torque, contacts=contacts, overlap=overlap, approach=np.zeros(nb)),
             0.0, 0.0, 0.0)
@@ -495,10 +513,12 @@ def owner_arrays(pair_index, cross_out) -> Owners:
                   cross_body=pair_index.cross_body, cross_out=cross_out)
 
 
-def wall_state(walls, history, near) -> WallState:
+def wall_state(walls, history, near, wall_rolling="own") -> WallState:
+    if wall_rolling not in WALL_ROLLING:
+        raise InputError(f"wall_rolling: {wall_rolling!r} is not one of {', '.join(WALL_ROLLING)}")
     return WallState(kind=walls.kind, point=walls.point, normal=walls.normal, radius=walls.radius,
                      velocity=walls.velocity, omega=walls.omega, origin=walls.origin, material=walls.material,
-                     hist=history, near=near)
+                     hist=history, near=near, rolling_relative=WALL_ROLLING[wall_rolling])
 
 
 def tables_of(interactions) -> Tables:

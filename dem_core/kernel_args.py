@@ -18,7 +18,8 @@ the group is made, and the kernels take the groups. Layouts and units: ARCHITECT
   the crossing pairs' buffer ``cross_out``.
 - `WallState`: per wall (nw): kind, point, normal, radius, velocity, angular velocity, origin,
   material id; per sphere and wall: the tangential history (ns,nw,3) and the wall list
-  ``near`` (ns,nw).
+  ``near`` (ns,nw); and ``rolling_relative`` (a float, 0.0 or 1.0): whether rolling friction
+  at a wall acts on the body's angular velocity relative to the wall's (1.0) or on its own.
 - `Tables`: per material pair (nmat,nmat): effective Young's and shear moduli, the damping
   coefficient beta, static and rolling friction.
 - `BodySums`: what a force call gives each body: force, torque, touching contacts, deepest
@@ -36,6 +37,6 @@ PairList = namedtuple("PairList", ["pairs", "hist", "overlap", "const"])
 Owners = namedtuple("Owners", ["bodies", "first", "cross", "cross_first", "cross_body_first", "cross_body",
                                "cross_out"])
 WallState = namedtuple("WallState", ["kind", "point", "normal", "radius", "velocity", "omega", "origin",
-                                       "material", "hist", "near"])
+                                       "material", "hist", "near", "rolling_relative"])
 Tables = namedtuple("Tables", ["e_eff", "g_eff", "beta", "mu_s", "mu_r"])
 BodySums = namedtuple("BodySums", ["force", "torque", "contacts", "overlap", "approach"])

@@ -65,7 +65,8 @@ def _k(kind, units, doc, **kw):
 
 # Keys added after runs were committed, at the value that reproduces those runs bit for bit: left
 # out of the configuration hash at that value, so a committed baseline stays the preset's run.
-HASH_NEUTRAL = {"drum.fill_basis": "bulk", "drum.caps_turn": True, "drum.wall_facets": 0}
+HASH_NEUTRAL = {"drum.fill_basis": "bulk", "drum.caps_turn": True, "drum.wall_facets": 0,
+                "engine.wall_rolling": "own"}
 
 def config_hash(values) -> str:
     """The hash of a configuration's flat values (`seedcal.provenance.config_hash`), the keys at
@@ -108,6 +109,7 @@ SCHEMA = {
     "time.duration_s": _k("float", "s", "Simulated time with the drum turning (after fill_s).", special=("study",), low=0, open_low=True),
     # engine
     "engine.rolling_model": _k("str", "", "Rolling friction: edem_standard (the study's EDEM), edem_rvd, cdt (LIGGGHTS).", choices=("edem_standard", "edem_rvd", "cdt")),
+    "engine.wall_rolling": _k("str", "", "Rolling friction at a wall (the drum's turning wall and caps): on the seed's own angular velocity (own: EDEM's and LIGGGHTS's convention, a seed turning with the drum meets a rolling torque) or on it relative to the wall's rotation (relative).", choices=("own", "relative")),
     "engine.tangential_limit": _k("str", "", "Coulomb limit of the tangential force: coulomb_capped (spring + damping never above mu_s max(F_n, 0)), liggghts_truncate_spring (LIGGGHTS 3.8; old name truncate_spring) or total_force (Luding).", choices=("coulomb_capped", "liggghts_truncate_spring", "truncate_spring", "total_force")),
     "engine.clip_attractive": _k("bool", "", "Clip the damped normal force at zero."),
     "engine.gravity_m_s2": _k("floats", "m/s^2", "Gravity vector (the drum convention: axis z, gravity along -y)."),

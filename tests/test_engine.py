@@ -54,11 +54,12 @@ def _all_pairs(state):
     return np.ascontiguousarray(np.stack([i[keep], j[keep]], 1), dtype=np.int32)
 
 
-def _naive_forces(state, pairs, hist, walls, wall_hist, inter, dt, g, period=0.0, mode=2):
+def _naive_forces(state, pairs, hist, walls, wall_hist, inter, dt, g, period=0.0, mode=2, wall_rolling="own"):
     """Slow, obviously correct twin of forces._forces: loops with numpy vectors, EDEM standard
     rolling friction written from its formula T_i = -mu_r |F_n| R_i w_i/|w_i|. With a period L
     along z, sphere j and its body are replaced by the image (k L e_z, k = -2..2) nearest to
-    sphere i, and the pair is then computed as an ordinary one."""
+    sphere i, and the pair is then computed as an ordinary one. With ``wall_rolling="relative"``
+    a wall's rolling torque opposes w_b - w_wall instead of w_b."""
     nb = state.n_bodies
     F = np.zeros((nb, 3))
     T = np.zeros((nb, 3))
@@ -66,8 +67,8 @@ def _naive_forces(state, pairs, hist, walls, wall_hist, inter, dt, g, period=0.0
     hist = hist.copy()
     wall_hist = wall_hist.copy()
 
-    def rolling(mu, fn, c, b):
-        w = Wb[b]
+    def rolling(mu, fn, c, b, w_wall=None):
+        w = Wb[b] if w_wall is None else Wb[b] - w_wall
         if np.linalg.norm(w) == 0:
             return np.zeros(3)
         return -mu * abs(fn) * np.linalg.norm(c - X[b]) * w / np.linalg.norm(w)
@@ -114,7 +115,8 @@ def _naive_forces(state, pairs, hist, walls, wall_hist, inter, dt, g, period=0.0
                 state.sphere_radius[s], state.body_mass[b], inter.beta[mb, mw],
                 inter.static_friction[mb, mw], False, mode)
             F[b] += f
-            T[b] += np.cross(c - X[b], f) + rolling(inter.rolling_friction[mb, mw], fn, c, b)
+            w_wall = walls.omega[w] if wall_rolling == "relative" else None
+            T[b] += np.cross(c - X[b], f) + rolling(inter.rolling_friction[mb, mw], fn, c, b, w_wall)
     F += state.body_mass[:, None] * np.asarray(g)
     return F, T, hist, wall_hist
 
@@ -621,3 +623,54 @@ def test_a_set_stop_ends_the_run_at_once():
     assert eng.run(100_000) == 0        # still set: nothing runs
     eng.stop.clear()
     assert eng.run(20) == 20
+
+
+def test_wall_rolling_relative_to_the_wall_matches_the_twin_and_differs_from_own():
+    # the twin's clumps against a plane and a spinning cylinder: "relative" takes each body's
+    # angular velocity less the wall's in the rolling torque (the cylinder's 3 rad/s matters)
+    rng = np.random.default_rng(11)
+    state = _random_clumps(rng, 40, 0.012)
+    pairs = _all_pairs(state)
+    inter = _interactions(3, rng)
+    walls = W.wall_arrays([W.plane((0, 0, 0.002), (0, 0, 1), "ABS", velocity=(0.1, 0, 0)),
+                           W.cylinder((0.006, 0.006, 0), (0, 0, 1), 0.0075, "ABS", omega_about_axis=3.0)],
+                          {"ABS": 2})
+    hist = np.ascontiguousarray(rng.normal(0, 2e-5, (pairs.shape[0], 3)))
+    whist = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
+    dt, g = 2e-6, (0.0, -3.0, -9.81)
+    _, T_ref, _, _ = _naive_forces(state, pairs, hist, walls, whist, inter, dt, g, wall_rolling="relative")
+    _, T_own, _, _ = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g)
+    _, T, _, _ = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g,
+                                   wall_rolling="relative")
+    scale_t = np.abs(T_ref).max()
+    np.testing.assert_allclose(T, T_ref, rtol=0, atol=1e-11 * scale_t)
+    assert np.abs(T - T_own).max() > 1e-6 * scale_t
+    with pytest.raises(InputError, match="wall_rolling"):
+        FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g, wall_rolling="wall")
+
+
+@pytest.mark.parametrize("model", [0, 2])   # EDEM standard, LIGGGHTS CDT
+def test_a_sphere_turning_with_the_drum_wall_meets_rolling_friction_only_in_its_own_frame(model):
+    # one sphere resting inside a cylinder that turns at w about z, the sphere turning with it as
+    # a rigid body (no motion relative to the wall): "own" resists its rotation with the full
+    # constant torque mu_r F_n R along -z; "relative" gives none (it does not roll on the wall)
+    w, radius, R = 1.05, 2e-3, 0.075
+    mass, inertia = 1e-5, 1.6e-11
+    d0 = 1e-6                                     # overlap with the wall
+    pos = np.array([0.0, -(R - radius + d0), 0.0])
+    state = build_state([RigidTemplate(np.zeros((1, 3)), np.array([radius]), mass,
+                                       np.array([inertia] * 3))], pos[None, :],
+                        velocities=np.cross([0.0, 0.0, w], pos)[None, :],
+                        angular_velocities=np.array([[0.0, 0.0, w]]), materials=np.array([0]))
+    walls = W.wall_arrays([W.cylinder((0, 0, 0), (0, 0, 1), R, "ABS", omega_about_axis=w)], {"ABS": 0})
+    inter = SimpleNamespace(E_eff=np.array([[1e7]]), G_eff=np.array([[4e6]]), beta=np.array([[-0.3]]),
+                            static_friction=np.array([[0.5]]), rolling_friction=np.array([[0.02]]))
+    args = (state, np.zeros((0, 2), dtype=np.int32), np.zeros((0, 3)), walls, np.zeros((1, 1, 3)), inter, 1e-6,
+            (0.0, 0.0, 0.0))
+    F, T_own, _, _ = FL.compute_forces(*args, rolling_model=model)
+    _, T_rel, _, _ = FL.compute_forces(*args, rolling_model=model, wall_rolling="relative")
+    fn = np.linalg.norm(F[0])
+    lever = radius - d0 / 2      # EDEM's centre-of-mass-to-contact-point, CDT's r - delta/2: the same here
+    assert fn > 0
+    np.testing.assert_allclose(T_own[0], [0.0, 0.0, -0.02 * fn * lever], rtol=1e-6, atol=1e-18)
+    np.testing.assert_allclose(T_rel[0], 0.0, atol=1e-18)

@@ -314,6 +314,10 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
     if tl not in _LIGGGHTS_LIMITS:
         notes.append(f"engine.tangential_limit = {tl}: LIGGGHTS 3.8 truncates the spring at the Coulomb "
                      f"limit (liggghts_truncate_spring); the deck cannot reproduce {tl}")
+    if cfg["engine.wall_rolling"] != "own":
+        notes.append(f"engine.wall_rolling = {cfg['engine.wall_rolling']}: LIGGGHTS's rolling friction against a "
+                     "wall uses the particle's own angular velocity (engine.wall_rolling = own); the deck cannot "
+                     "take it relative to the wall's rotation")
     if drum.periodic:
         notes.append("drum.periodic: a periodic boundary in z (boundary f f p)")
     notes += [f"the wall is a {n_seg}-gon of {axial} ring(s): largest gap to the cylinder {sag * 1e6:.3g} um "

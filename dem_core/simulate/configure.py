@@ -67,6 +67,7 @@ def engine_config(cfg):
                         period_z_m=drum.length if drum.periodic else 0.0,
                         gravity_m_s2=tuple(cfg["engine.gravity_m_s2"]),
                         rolling_model=cfg["engine.rolling_model"],
+                        wall_rolling=cfg["engine.wall_rolling"],
                         tangential_limit=cfg["engine.tangential_limit"],
                         clip_attractive=cfg["engine.clip_attractive"],
                         safety=cfg["time.safety"],
