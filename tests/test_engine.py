@@ -121,7 +121,9 @@ def _naive_forces(state, pairs, hist, walls, wall_hist, inter, dt, g, period=0.0
     return F, T, hist, wall_hist
 
 
-def test_force_loop_matches_naive_twin():
+def _twin_case():
+    """40 random clumps of three templates against a moving plane and a spinning cylinder, with a
+    non-zero history for every pair and wall contact (the spring and Coulomb paths both run)."""
     rng = np.random.default_rng(11)
     state = _random_clumps(rng, 40, 0.012)
     pairs = _all_pairs(state)
@@ -129,10 +131,13 @@ def test_force_loop_matches_naive_twin():
     walls = W.wall_arrays([W.plane((0, 0, 0.002), (0, 0, 1), "ABS", velocity=(0.1, 0, 0)),
                            W.cylinder((0.006, 0.006, 0), (0, 0, 1), 0.0075, "ABS", omega_about_axis=3.0)],
                           {"ABS": 2})
-    # a non-zero history for every pair and wall contact: the spring and Coulomb paths both run
     hist = np.ascontiguousarray(rng.normal(0, 2e-5, (pairs.shape[0], 3)))
     whist = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
-    dt, g = 2e-6, (0.0, -3.0, -9.81)
+    return state, pairs, hist, walls, whist, inter, 2e-6, (0.0, -3.0, -9.81)
+
+
+def test_force_loop_matches_naive_twin():
+    state, pairs, hist, walls, whist, inter, dt, g = _twin_case()
     F_ref, T_ref, h_ref, wh_ref = _naive_forces(state, pairs, hist, walls, whist, inter, dt, g)
     F, T, contacts, pair_overlap = FL.compute_forces(state, pairs, hist, walls, whist, inter, dt, g)
     n_pair_contacts = int(np.count_nonzero(pair_overlap > 0))
@@ -628,16 +633,7 @@ def test_a_set_stop_ends_the_run_at_once():
 def test_wall_rolling_relative_to_the_wall_matches_the_twin_and_differs_from_own():
     # the twin's clumps against a plane and a spinning cylinder: "relative" takes each body's
     # angular velocity less the wall's in the rolling torque (the cylinder's 3 rad/s matters)
-    rng = np.random.default_rng(11)
-    state = _random_clumps(rng, 40, 0.012)
-    pairs = _all_pairs(state)
-    inter = _interactions(3, rng)
-    walls = W.wall_arrays([W.plane((0, 0, 0.002), (0, 0, 1), "ABS", velocity=(0.1, 0, 0)),
-                           W.cylinder((0.006, 0.006, 0), (0, 0, 1), 0.0075, "ABS", omega_about_axis=3.0)],
-                          {"ABS": 2})
-    hist = np.ascontiguousarray(rng.normal(0, 2e-5, (pairs.shape[0], 3)))
-    whist = np.ascontiguousarray(rng.normal(0, 2e-5, (state.n_spheres, walls.n, 3)))
-    dt, g = 2e-6, (0.0, -3.0, -9.81)
+    state, pairs, hist, walls, whist, inter, dt, g = _twin_case()
     _, T_ref, _, _ = _naive_forces(state, pairs, hist, walls, whist, inter, dt, g, wall_rolling="relative")
     _, T_own, _, _ = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g)
     _, T, _, _ = FL.compute_forces(state, pairs, hist.copy(), walls, whist.copy(), inter, dt, g,
