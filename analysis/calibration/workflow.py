@@ -83,6 +83,7 @@ from doe.factors import Factor
 from doe.single_factor import single_factor
 from seedcal import data as sdata
 from seedcal.atomic import write_text
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps, to_jsonable
 from seedcal.provenance import config_hash, stamp
@@ -598,12 +599,7 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
     if not math.isfinite(target):
         raise InputError(f"--target: must be finite, got {target!r}")
     if target_sd is not None:
-        try:
-            target_sd = float(target_sd)
-        except (TypeError, ValueError):
-            raise InputError(f"--target-sd: {target_sd!r} is not a number") from None
-        if not (math.isfinite(target_sd) and target_sd > 0):
-            raise InputError(f"--target-sd: must be a positive number [deg], got {target_sd:g}")
+        target_sd = positive(target_sd, "--target-sd [deg]")
     if validation_repeats is None:
         validation_repeats = st["repeats"]
     if isinstance(validation_repeats, bool) or not isinstance(validation_repeats, (int, np.integer)) \

@@ -63,6 +63,7 @@ from analysis.stats.gp import PosteriorSurface, correlation, correlation_grad, f
 from analysis.stats.rsm import response_values
 from doe.coding import coded_points
 from doe.factors import Factor, as_jsonable_factors
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
@@ -407,12 +408,7 @@ def fit_multifidelity(data: pd.DataFrame, response: str, factors: Sequence[Facto
         raise InputError(f"delta_kernel: {delta_kernel!r} is not one of {', '.join(DELTA_KERNELS)}")
     if isinstance(n_restarts, bool) or not isinstance(n_restarts, (int, np.integer)) or n_restarts < 0:
         raise InputError(f"n_restarts: must be a non-negative integer, got {n_restarts!r}")
-    try:
-        tau = float(rho_prior_sd)
-    except (TypeError, ValueError):
-        raise InputError(f"rho_prior_sd: {rho_prior_sd!r} is not a number") from None
-    if not (math.isfinite(tau) and tau > 0):
-        raise InputError(f"rho_prior_sd: must be a positive number, got {rho_prior_sd!r}")
+    tau = positive(rho_prior_sd, "rho_prior_sd")
     if fidelity not in data.columns:
         raise InputError(f"{where}: no column {fidelity!r} saying each run's fidelity ({low} or {high})")
     frame = data.copy()
@@ -447,13 +443,7 @@ def fit_multifidelity(data: pd.DataFrame, response: str, factors: Sequence[Facto
     extra = rho2 * (sl / scale) ** 2
     noise_fixed = None
     if noise_variance is not None:
-        try:
-            nv = float(noise_variance)
-        except (TypeError, ValueError):
-            raise InputError(f"noise_variance: {noise_variance!r} is not a number") from None
-        if not (math.isfinite(nv) and nv > 0):
-            raise InputError(f"noise_variance: must be a positive number [response units^2], got {noise_variance!r}")
-        noise_fixed = nv / scale ** 2
+        noise_fixed = positive(noise_variance, "noise_variance [response units^2]") / scale ** 2
     nls = 1 if delta_kernel == "isotropic" else d
     bounds = [tuple(np.log(DELTA_SIGNAL_BOUNDS))] + [tuple(np.log(DELTA_LENGTH_BOUNDS))] * nls
     if noise_fixed is None:

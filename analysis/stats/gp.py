@@ -38,6 +38,7 @@ from scipy import linalg, stats
 from analysis.stats.rsm import factor_names, response_values
 from doe.coding import coded_points, resolve_coding
 from doe.factors import Factor, as_jsonable_factors
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.provenance import stamp
 from seedcal.jsonio import to_jsonable
@@ -457,13 +458,7 @@ def fit_gaussian_process(data: pd.DataFrame, response: str, factors: Sequence[Fa
     scale = float(np.std(y))
     noise_fixed = None
     if noise_variance is not None:
-        try:
-            nv = float(noise_variance)
-        except (TypeError, ValueError):
-            raise InputError(f"noise_variance: {noise_variance!r} is not a number") from None
-        if not (math.isfinite(nv) and nv > 0):
-            raise InputError(f"noise_variance: must be a positive number [response units^2], got {noise_variance!r}")
-        noise_fixed = nv / scale ** 2
+        noise_fixed = positive(noise_variance, "noise_variance [response units^2]") / scale ** 2
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.gaussian_process import GaussianProcessRegressor
 

@@ -42,6 +42,7 @@ from scipy.stats import norm, qmc
 
 from analysis.stats.desirability import Goal, individual_desirability, maximize_desirability
 from analysis.stats.surface import CompiledSurface, PolynomialSurface
+from seedcal.checks import positive
 from seedcal.errors import InputError
 from seedcal.jsonio import to_jsonable
 from seedcal.provenance import stamp
@@ -278,13 +279,7 @@ def _as_list(fit, target, target_sd):
         if s is None:
             out_sd.append(None)
             continue
-        try:
-            s = float(s)
-        except (TypeError, ValueError):
-            raise InputError(f"target_sd: {s!r} is not a number") from None
-        if not (math.isfinite(s) and s > 0):
-            raise InputError(f"target_sd: must be a positive number, got {s:g}")
-        out_sd.append(s)
+        out_sd.append(positive(s, "target_sd"))
     names = []
     for k, f in enumerate(fits):
         needed = ("factors", "predict") if hasattr(f, "surface_evaluator") else \
