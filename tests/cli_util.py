@@ -1,6 +1,7 @@
 """Running `seedcal` from a test: in-process (exit code, stdout, stderr), or as a child
 process for the kill -9 tests, with the campaign store's count of finished runs."""
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -83,3 +84,13 @@ def equation2_fit_json(tmp_path):
     p = tmp_path / "fit.json"
     p.write_text(dumps(fit))
     return p
+
+
+# `seedcal run` and `seedcal calibrate` write progress lines when stderr is not a terminal
+# (seedcal.progress), before any error line
+PROGRESS_LINE = re.compile(r"seedcal (run|calibrate): (\S+ )?\d+/\d+ runs")
+
+
+def without_progress(text: str) -> list[str]:
+    """`text`'s lines, less the progress lines."""
+    return [ln for ln in text.strip().splitlines() if not PROGRESS_LINE.match(ln)]

@@ -2,12 +2,13 @@
 and the `seedcal run / status / results` commands. Kill -9 resumption: test_campaign_kill.py."""
 import json
 import math
-import re
 import sqlite3
 
 import numpy as np
 import pandas as pd
 import pytest
+
+from cli_util import without_progress
 
 from analysis.cli import main
 from analysis.stats.surface import SurfaceEvaluator
@@ -438,7 +439,7 @@ def test_full_disk_while_recording_stops_with_one_line_and_keeps_what_was_record
     err = capsys.readouterr().err
     assert "database or disk is full" in err and "runs already recorded are kept" in err
     # the error in one line, after the progress lines of the runs recorded (stderr is no terminal)
-    assert len([ln for ln in err.strip().splitlines() if not re.match(r"seedcal run: \d+/\d+ runs, ", ln)]) == 1
+    assert len(without_progress(err)) == 1
     monkeypatch.setattr(cs, "_set_pragmas", original)
     part = campaign_status(d)
     assert 5 < part.done < len(big) and part.failed == 0

@@ -13,7 +13,7 @@ import uuid
 import numpy as np
 import pandas as pd
 import pytest
-from cli_util import ROOT, cli_process, done_count, kill_at_random_moments
+from cli_util import ROOT, cli_process, done_count, kill_at_random_moments, without_progress
 
 from analysis.cli import main
 from analysis.evaluators.registry import make_evaluator
@@ -228,7 +228,8 @@ def test_sigterm_stops_a_worker_campaign_cleanly_and_it_resumes(tmp_path):
     err = err.decode()
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "leaked" not in err and "Traceback" not in err, err
-    assert err.count("\n") == 1 and "SIGTERM: stopped" in err and "rerun the same command" in err
+    (line,) = without_progress(err)   # one line, after the progress lines of the runs recorded
+    assert "SIGTERM: stopped" in line and "rerun the same command" in line
     assert _tagged_processes(tag) == []   # the workers went with it, at once
     stopped_at = done_count(d)
     assert stopped_at < 40
