@@ -16,6 +16,11 @@ Usage::
     .venv/bin/python benchmarks/bench_engine.py                   # default sizes, 1 and 2 threads
     .venv/bin/python benchmarks/bench_engine.py --n 2000 8000 --shapes sphere --steps 100
     .venv/bin/python benchmarks/bench_engine.py --layers omp workqueue tbb   # threading layers
+    .venv/bin/python benchmarks/bench_engine.py --periodic both      # closed and periodic in z
+
+``--periodic yes`` makes z periodic with the lattice's own z period (the block continues across
+the boundary, so pairs meet through the image arithmetic of every kernel); ``both`` runs each
+case closed and periodic.
 
 Each threading layer runs in its own process (Numba picks the layer once per process).
 """
@@ -57,24 +62,28 @@ def _packing(shape, n_spheres, rng):
     idx = np.array(np.unravel_index(np.arange(nb), k)).T
     pos = idx * ext + rng.uniform(-0.05, 0.05, (nb, 3)) * tpl.sphere_radius.min()
     vel = rng.normal(0, 0.01, (nb, 3))
-    return build_state(tpl, pos, velocities=vel, materials=0)
+    return build_state(tpl, pos, velocities=vel, materials=0), float(k[2] * ext[2])
 
 
-def run_case(shape, n_spheres, threads, steps, seed=1):
+def run_case(shape, n_spheres, threads, steps, seed=1, periodic=False):
     from dem_core.engine import Engine, EngineConfig
     from dem_core.materials import InteractionTable
     table = InteractionTable.default()
-    state = _packing(shape, n_spheres, np.random.default_rng(seed))
+    state, z_period = _packing(shape, n_spheres, np.random.default_rng(seed))
+    lo = float((state.sphere_pos[:, 2] - state.sphere_radius).min())
+    period = dict(period_z_m=z_period, period_origin_m=lo) if periodic else {}
     eng = Engine(state, table, [], EngineConfig(gravity_m_s2=(0, 0, 0), threads=threads,
-                                                impact_speed_m_s=0.1))
+                                                impact_speed_m_s=0.1, **period))
     eng.run(20)  # warm-up (compilation is cached on disk; first touches of memory)
     contacts = float(eng.contacts.sum()) / state.n_spheres
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     eng.run(steps)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"shape": shape, "n_spheres": state.n_spheres, "n_bodies": state.n_bodies,
-            "threads": threads, "steps": steps, "wall_s": wall,
+            "threads": threads, "periodic": bool(periodic), "steps": steps, "wall_s": wall,
             "sphere_steps_per_s": state.n_spheres * steps / wall,
+            # CPU time: on a shared machine a one-thread case's wall time includes waiting for a core
+            "cpu_s": cpu, "sphere_steps_per_cpu_s": state.n_spheres * steps / cpu,
             "us_per_step": 1e6 * wall / steps, "contacts_per_sphere": contacts,
             "pairs_in_list": int(eng.pairs.shape[0]), "rebuilds": eng.rebuilds - 1,
             "dt_s": eng.dt_s}
@@ -97,6 +106,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--layers", nargs="+", default=None,
                     help="compare Numba threading layers (each in a subprocess)")
+    ap.add_argument("--periodic", default="no", choices=("no", "yes", "both"),
+                    help="z periodic with the lattice's period: no (default), yes, or both")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON lines")
     args = ap.parse_args(argv)
     print("command:", " ".join([os.path.relpath(sys.executable)] + sys.argv))
@@ -121,26 +132,29 @@ def main(argv=None):
         return 0
     import numba
     rows = []
+    periodic = {"no": (False,), "yes": (True,), "both": (False, True)}[args.periodic]
     for shape in args.shapes:
         for threads in args.threads:
             if threads > numba.config.NUMBA_NUM_THREADS:
                 continue
-            case = []
-            for n in args.n:
-                r = run_case(shape, n, threads, args.steps)
-                r["threading_layer"] = numba.threading_layer()
-                case.append(r)
-                rows.append(r)
-                if args.json:
-                    print(json.dumps(r), flush=True)
-                else:
-                    print(f"{shape:7s} N={r['n_spheres']:7d} ({r['n_bodies']} bodies) threads={threads} "
-                          f"{r['sphere_steps_per_s']:.3e} sphere-steps/s, {r['us_per_step']:.0f} us/step, "
-                          f"{r['contacts_per_sphere']:.2f} contacts/sphere, layer {r['threading_layer']}",
-                          flush=True)
-            s = slope(case)
-            if s is not None and not args.json:
-                print(f"{shape:7s} threads={threads}: log-log slope of cost vs N = {s:.3f}")
+            for per in periodic:
+                case = []
+                for n in args.n:
+                    r = run_case(shape, n, threads, args.steps, periodic=per)
+                    r["threading_layer"] = numba.threading_layer()
+                    case.append(r)
+                    rows.append(r)
+                    if args.json:
+                        print(json.dumps(r), flush=True)
+                    else:
+                        print(f"{shape:7s} N={r['n_spheres']:7d} ({r['n_bodies']} bodies) threads={threads} "
+                              f"{'periodic ' if per else ''}{r['sphere_steps_per_s']:.3e} sphere-steps/s, "
+                              f"{r['us_per_step']:.0f} us/step, {r['contacts_per_sphere']:.2f} contacts/sphere, "
+                              f"layer {r['threading_layer']}", flush=True)
+                s = slope(case)
+                if s is not None and not args.json:
+                    print(f"{shape:7s} threads={threads}{' periodic' if per else ''}: "
+                          f"log-log slope of cost vs N = {s:.3f}")
     return 0
 
 

@@ -272,7 +272,7 @@ class Engine:
         self.period = neighbours.check_period(self.config.period_z_m, state, self.skin_m,
                                               "period_z_m")
         self.period_origin = self.config.period_origin_m
-        self._kperiod = neighbours.kernel_period(self.period)  # float, or None: not periodic
+        self._kperiod = neighbours.kernel_period(self.period)  # float, 0.0: not periodic
         if self.period > 0:  # the bodies start inside the period
             _wrap_bodies(self.period, self.period_origin, state.body_pos, state.body_first,
                          state.sphere_pos)

@@ -44,8 +44,8 @@ One call of `_forces` does, in this order:
 On one thread (one owner) there are no crossing pairs: step 1 is the plain loop over the pairs,
 in order, each added to its two bodies at once.
 
-The kernel's ``period`` is a float > 0 or None (not periodic; `dem_core.neighbours.kernel_period`):
-Numba compiles one version for each, the None one without any image arithmetic.
+The kernel's ``period`` is a float, 0 when not periodic (`dem_core.neighbours.kernel_period`):
+one compiled version serves both, the image arithmetic behind a branch on it.
 
 No array is allocated per contact: every kernel below the two loops takes and returns scalars.
 Forces and torques are in the world frame [N], [N m]; ``body_contacts (nb,)`` receives the number
@@ -148,9 +148,8 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     dx = sphere_pos[i, 0] - sphere_pos[j, 0]
     dy = sphere_pos[i, 1] - sphere_pos[j, 1]
     dz = sphere_pos[i, 2] - sphere_pos[j, 2]
-    # periodic z: j's nearest image is at x_j + shift e_z (period None: not periodic, and
-    # Numba compiles this version without the image arithmetic)
-    if period is not None:
+    # periodic z: j's nearest image is at x_j + shift e_z (period 0: not periodic)
+    if period > 0.0:
         shift = period * np.floor(dz / period + 0.5)
         dz -= shift
     d2 = dx * dx + dy * dy + dz * dz
@@ -183,7 +182,7 @@ def _pair_contact(k, dt, period, body_pos, body_vel, body_angvel, body_mass, bod
     ajx = cx - body_pos[bj, 0]
     ajy = cy - body_pos[bj, 1]
     ajz = cz - body_pos[bj, 2]
-    if period is not None:
+    if period > 0.0:
         ajz -= shift  # from the image of j's body
     wix = body_angvel[bi, 0]
     wiy = body_angvel[bi, 1]

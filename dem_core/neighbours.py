@@ -84,8 +84,9 @@ Signatures:
   ``_build_pairs_spheres(sphere_pos, sphere_radius, sphere_body, skin, max_cells, period)
   -> (pairs, sphere_first)``;
   ``_needs_rebuild(sphere_pos, ref_pos, half_skin, period) -> bool``; in every kernel
-  ``period`` is a float > 0 or None (not periodic: Numba prunes the image arithmetic at compile
-  time, so that version is the period-free code), ``kernel_period(L)`` converts 0 to None;
+  ``period`` is a float, 0 when not periodic (one type: one compiled version serves periodic
+  and closed drums; the image arithmetic is skipped by a branch on the scalar), and
+  ``kernel_period(L)`` checks and converts it;
   ``_remap_history(old_pairs, old_history, new_pairs, new_history)``;
   ``_pair_owners(pairs, sphere_body, nb, n_owners) -> (bodies, first, cross, cross_first,
   cross_body_first, cross_body)``, all int32: (T+1,), (T+1,), (c,), (T+1,), (nb+1,), (c,).
@@ -117,7 +118,7 @@ MAX_CELLS_PER_BODY = 4
 def _grid(body_pos, cell_min, max_cells, period):
     """Origin, inverse cell sizes (3,) and dims of a grid over the bodies' bounding box.
 
-    With a period (not None) the z axis is periodic: it spans one period with
+    With a period (> 0) the z axis is periodic: it spans one period with
     ``dims[2] = max(1, floor(period / edge))`` cells of size ``period / dims[2] >= edge``, so a
     cell's neighbours still hold every body within reach, across the boundary too.
     """
@@ -139,7 +140,7 @@ def _grid(body_pos, cell_min, max_cells, period):
     while True:
         for d in range(3):
             dims[d] = int((hi[d] - lo[d]) / edge) + 1
-        if period is not None:
+        if period > 0.0:
             dims[2] = max(1, int(period / edge))
         if dims[0] * dims[1] * dims[2] <= max_cells:
             break
@@ -148,21 +149,21 @@ def _grid(body_pos, cell_min, max_cells, period):
     inv[0] = 1.0 / edge
     inv[1] = 1.0 / edge
     inv[2] = 1.0 / edge
-    if period is not None:
+    if period > 0.0:
         lo[2] = 0.0
         inv[2] = dims[2] / period
     return lo, inv, dims
 
 
-# The kernels below take `period` as a float > 0 (periodic z) or None (not periodic). Numba
-# compiles one version per argument type and prunes the `period is None` branches at compile
-# time, so the non-periodic version holds none of the image arithmetic: it is the code it was
-# before the periodic boundary existed. (The Python functions take 0 for "not periodic".)
+# The kernels below take `period` as a float: > 0 periodic z, 0 not periodic. One argument type,
+# so one compiled version serves both kinds of drum (a None for "not periodic" would make Numba
+# compile a second copy of every kernel, and of the force loop they inline into); the branch on
+# the scalar is measured in benchmarks/bench_engine.py --period-ab.
 @jit(**JIT)
 def _z_cells(cz, nz, period):
     """First z cell and number of z cells around cell cz: clipped at the ends when not
     periodic; wrapped when periodic (every cell once when there are fewer than three)."""
-    if period is None:
+    if period <= 0.0:
         z0 = max(cz - 1, 0)
         return z0, min(cz + 2, nz) - z0
     if nz < 3:
@@ -172,7 +173,7 @@ def _z_cells(cz, nz, period):
 
 @jit(**JIT)
 def _wrap_cell(iz, nz, period):
-    if period is None:
+    if period <= 0.0:
         return iz
     if iz < 0:
         return iz + nz
@@ -185,7 +186,7 @@ def _wrap_cell(iz, nz, period):
 def _bin_bodies(body_pos, lo, inv, dims, period):
     """Counting sort of bodies into cells: (cell_of (nb,), cell_first (nc+1,), cell_body).
 
-    With a period (not None), z is taken modulo it (positions need not be wrapped)."""
+    With a period (> 0), z is taken modulo it (positions need not be wrapped)."""
     nb = body_pos.shape[0]
     nc = dims[0] * dims[1] * dims[2]
     cell_of = np.empty(nb, dtype=np.int64)
@@ -194,7 +195,7 @@ def _bin_bodies(body_pos, lo, inv, dims, period):
         cx = min(int((body_pos[b, 0] - lo[0]) * inv[0]), dims[0] - 1)
         cy = min(int((body_pos[b, 1] - lo[1]) * inv[1]), dims[1] - 1)
         z = body_pos[b, 2]
-        if period is not None:  # (a round-off of -1e-18 still truncates to cell 0)
+        if period > 0.0:  # (a round-off of -1e-18 still truncates to cell 0)
             z -= period * np.floor(z / period)
         cz = min(int((z - lo[2]) * inv[2]), dims[2] - 1)
         c = (cx * dims[1] + cy) * dims[2] + cz
@@ -328,7 +329,7 @@ def _scan_spheres(i, a, fill_out, pairs, start, nbr_first, nbr, body_first, body
         # bounding sphere for a flat, elongated seed; pointless for a one-sphere body)
         if body_first[b + 1] - body_first[b] > 1:
             cut_box = sphere_radius[i] + skin
-            if period is None:
+            if period <= 0.0:
                 if _box_gap2(b, body_quat, body_box, dx, dy, dz) >= cut_box * cut_box:
                     continue
             elif not _box_hit_periodic(b, body_quat, body_box, dx, dy, dz, cut, cut_box, period):
@@ -428,7 +429,7 @@ def _scan_sorted_cells(i, xi, yi, zi, ri, bi, out, n_max, xs, ys, zs, rs, bs, id
             if gxy >= reach2:
                 continue
             for t in range(nzc):
-                if period is None:
+                if period <= 0.0:
                     gz = _cell_gap(uz, cz, z0 + t, ez)
                     if gxy + gz * gz >= reach2:
                         continue
@@ -514,7 +515,7 @@ def _build_pairs_spheres(sphere_pos, sphere_radius, sphere_body, skin, max_cells
 def _needs_rebuild(sphere_pos, ref_pos, half_skin, period):
     # periodic: the displacement to the nearest image is the true (unwrapped) displacement,
     # since no sphere moves half a period between two checks (the period exceeds 4 skins)
-    # (period: float or None, as for the build kernels)
+    # (period: a float, 0 not periodic, as for the build kernels)
     lim = half_skin * half_skin
     for s in range(sphere_pos.shape[0]):
         dx = sphere_pos[s, 0] - ref_pos[s, 0]
@@ -671,8 +672,9 @@ class NeighbourList:
 
 
 def kernel_period(period: float):
-    """The kernels' form of a period [m]: the float when > 0, None when 0 (not periodic)."""
-    return float(period) if period > 0 else None
+    """The kernels' form of a period [m]: a float, 0.0 when not periodic (one argument type, so
+    one compiled version of each kernel serves periodic and closed drums)."""
+    return float(period) if period > 0 else 0.0
 
 
 def check_period(period, state: State, skin: float, name: str = "period") -> float:

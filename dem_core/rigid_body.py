@@ -253,8 +253,8 @@ def _wrap_body(b, period, z0, body_pos, body_first, sphere_pos):
 
 @jit(**JIT)
 def _min_image(dz, period):
-    """The z separation to the nearest periodic image, dz - L floor(dz / L + 1/2); dz if None."""
-    if period is None:
+    """The z separation to the nearest periodic image, dz - L floor(dz / L + 1/2); dz if 0."""
+    if period <= 0.0:
         return dz
     return dz - period * np.floor(dz / period + 0.5)
 
@@ -263,7 +263,7 @@ def _min_image(dz, period):
 def _move_body(b, h, dt, period, z0, lim, body_pos, body_vel, body_quat, body_angvel, body_mass,
                body_inertia, body_force, body_torque, body_first, sphere_local, sphere_pos, ref_pos):
     """Steps 1-2 of a Verlet step for body b: kick(h), drift(dt), its spheres placed, the
-    periodic wrap (period None: none); returns how many of its spheres lie farther than
+    periodic wrap (period 0: none); returns how many of its spheres lie farther than
     sqrt(lim) from their place at the last neighbour-list build (nearest image)."""
     _kick_body(b, h, body_vel, body_angvel, body_quat, body_mass, body_inertia, body_force,
                body_torque)
@@ -279,7 +279,7 @@ def _move_body(b, h, dt, period, z0, lim, body_pos, body_vel, body_quat, body_an
     else:
         _drift_body(b, dt, body_pos, body_vel, body_quat, body_angvel, body_inertia)
         _place_spheres(b, body_pos, body_quat, body_first, sphere_local, sphere_pos)
-    if period is not None:
+    if period > 0.0:
         _wrap_body(b, period, z0, body_pos, body_first, sphere_pos)
     far = 0
     for s in range(body_first[b], body_first[b + 1]):

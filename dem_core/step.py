@@ -27,7 +27,7 @@ def _kick_drift_place(h, dt, period, z0, half_skin, body_pos, body_vel, body_qua
                       body_mass, body_inertia, body_force, body_torque, body_first,
                       sphere_local, sphere_pos, ref_pos):
     """Steps 1-2 of a step for every body in one parallel loop (`rigid_body._move_body`): kick(h),
-    drift(dt), sphere positions, the periodic wrap (period None: none); returns how many
+    drift(dt), sphere positions, the periodic wrap (period 0: none); returns how many
     spheres moved more than half_skin from their place at the last neighbour-list build (> 0:
     rebuild). The first step of each `_advance` call; later steps do this in the force kernel's
     body loop."""

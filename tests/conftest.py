@@ -39,6 +39,39 @@ SLOW_TESTS = {
 }
 
 
+def pytest_configure(config):
+    """A whole run (no test paths given) with pytest-xdist workers and a cold kernel cache
+    compiles the kernels once first (tests/kernel_warmup.py says why); a warm cache costs
+    nothing more than the check, and a run of chosen tests compiles only what they use."""
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    if config.args_source == pytest.Config.ArgsSource.ARGS:
+        return
+    if os.environ.get("SEEDCAL_NO_WARMUP"):
+        return
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from dem_core.config import KERNEL_CACHE_DIR
+    if KERNEL_CACHE_DIR is None:       # NUMBA_CACHE_DIR set by the user, or no writable folder
+        return
+    done = Path(KERNEL_CACHE_DIR) / "tests-warm"
+    if done.exists():
+        return
+    script = Path(__file__).with_name("kernel_warmup.py")
+    t0 = time.perf_counter()
+    sys.stderr.write("seedcal tests: compiling the Numba kernels once before the workers start "
+                     "(a cold cache: fresh clone or dem_core edited)...\n")
+    code = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    if code.returncode != 0:     # the tests that use the kernels fail and say why
+        sys.stderr.write(f"seedcal tests: kernel warm-up failed:\n{code.stderr[-2000:]}\n")
+        return
+    done.write_text(f"{time.perf_counter() - t0:.0f} s\n")
+    sys.stderr.write(f"seedcal tests: kernels compiled in {time.perf_counter() - t0:.0f} s\n")
+
+
 def pytest_addoption(parser):
     parser.addoption("--validate", action="store_true", default=False,
                      help="also run long simulations marked @pytest.mark.validate")

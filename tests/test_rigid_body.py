@@ -253,7 +253,7 @@ def test_single_sphere_step_skips_its_orientation_and_keeps_the_motion():
                          angular_velocities=[[3.0, -2.0, 40.0], [0.0, 5.0, 0.0], [1.0, 1.0, 1.0]])
         q0 = st.body_quat.copy()
         if engine_step:
-            _kick_drift_place(h, dt, None, 0.0, 1.0, st.body_pos, st.body_vel, st.body_quat,
+            _kick_drift_place(h, dt, 0.0, 0.0, 1.0, st.body_pos, st.body_vel, st.body_quat,
                               st.body_angvel, st.body_mass, st.body_inertia, force, torque,
                               st.body_first, st.sphere_local, st.sphere_pos, st.sphere_pos.copy())
         else:

@@ -1,0 +1,61 @@
+"""Compile seedcal's Numba kernels into the on-disk cache before the default tier's workers start.
+
+On a cold cache (a fresh clone, or any edit of dem_core/, which keys the cache) every pytest-xdist
+worker, and every `seedcal` subprocess a test starts, compiles the same kernels at the same time:
+Numba looks in the cache only when a signature is first called, so none of them finds the
+others' work. tests/conftest.py runs the parts below once, in parallel processes, before the
+workers start; the workers and subprocesses then load the kernels from the cache. The parts run
+in one process, in order: they share most kernels, which parallel processes would each compile.
+
+    python tests/kernel_warmup.py [drum_periodic] [drum_open] [lab]    # no name: all (conftest)
+
+Each part runs the smallest real case of its kernels (a few hundred steps), so it compiles the
+signatures the tests call: periodic and non-periodic drums (the period is a float or None in
+the kernels, two specialisations), the virtual lab's drop, collide and incline.
+"""
+from __future__ import annotations
+
+import sys
+import tempfile
+
+# The tiny drum of tests/test_simulate.py (TINY), shorter.
+TINY_DRUM = ["drum.fill_basis=bulk", "particles.shape=sphere", "particles.sphere_diameter_m=0.004",
+             "drum.diameter_m=0.05", "drum.length_m=0.012", "drum.rpm=30", "time.fill_s=0.1",
+             "time.spin_up_s=0.02", "time.duration_s=0.05", "time.safety=1.0",
+             "angle.frame_every_s=0.01", "angle.slab=all", "output.snapshots=false"]
+
+
+def _drum(extra):
+    from dem_core.presets import load_config
+    from dem_core.simulate import simulate_drum
+    with tempfile.TemporaryDirectory() as out:
+        simulate_drum(load_config("smoke", sets=TINY_DRUM + extra), out_dir=out, progress=False)
+
+
+def _lab():
+    from dem_core import lab
+    lab.drop(spheres=4, orientation=1)
+    lab.collide()
+    lab.collide(target="plate")
+    lab.incline(shape="sphere", max_angle_deg=30.0)
+
+
+PARTS = {
+    "drum_periodic": lambda: _drum([]),
+    "drum_open": lambda: _drum(["drum.periodic=false"]),
+    "lab": _lab,
+}
+
+
+def main(argv) -> int:
+    unknown = [a for a in argv if a not in PARTS]
+    if unknown:
+        print(f"usage: python tests/kernel_warmup.py [{'] ['.join(PARTS)}]", file=sys.stderr)
+        return 2
+    for part in argv or PARTS:
+        PARTS[part]()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
