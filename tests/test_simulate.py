@@ -293,8 +293,7 @@ def test_bad_settings_are_refused_before_running(sets, match):
     (["particles.material=cheese"], "particles.material: unknown material"),
     (["time.dt_s=0.001"], "time.dt_s: time step"),
     (["particles.count=100000"], "particles.count"),
-    # more spheres than any packing holds (solid 0.68 of the drum): the insertion waves give up
-    (["drum.packing_fraction=0.73", "particles.count=480"], "particles.count: only"),
+    # (a count that the insertion waves cannot place: tests/test_fill_waves.py)
     (["output.dump_times_s=[5.0]"], "output.dump_times_s"),
 ])
 def test_bad_runs_are_refused_naming_the_setting(sets, match):
