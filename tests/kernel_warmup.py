@@ -18,11 +18,12 @@ from __future__ import annotations
 import sys
 import tempfile
 
-# The tiny drum of tests/test_simulate.py (TINY), shorter.
-TINY_DRUM = ["drum.fill_basis=bulk", "particles.shape=sphere", "particles.sphere_diameter_m=0.004",
-             "drum.diameter_m=0.05", "drum.length_m=0.012", "drum.rpm=30", "time.fill_s=0.1",
-             "time.spin_up_s=0.02", "time.duration_s=0.05", "time.safety=1.0",
-             "angle.frame_every_s=0.01", "angle.slab=all", "output.snapshots=false"]
+from test_simulate import TINY  # (this folder is on sys.path, as for the tests)
+
+# The tiny drum of the tests, turning for a few frames only.
+TINY_DRUM = [s for s in TINY if not s.startswith(("time.fill_s", "time.spin_up_s", "time.duration_s",
+                                                  "output."))] + [
+    "time.fill_s=0.1", "time.spin_up_s=0.02", "time.duration_s=0.05", "output.snapshots=false"]
 
 
 def _drum(extra):
