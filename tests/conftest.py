@@ -54,10 +54,15 @@ def pytest_configure(config):
     import time
     from pathlib import Path
 
+    import hashlib
+
+    import dem_core
     from dem_core.config import KERNEL_CACHE_DIR
     if KERNEL_CACHE_DIR is None:       # NUMBA_CACHE_DIR set by the user, or no writable folder
         return
-    done = Path(KERNEL_CACHE_DIR) / "tests-warm"
+    # Numba files a kernel's cache under its source file's path: a marker per checkout
+    where = hashlib.sha1(str(Path(dem_core.__file__).resolve().parent).encode()).hexdigest()[:12]
+    done = Path(KERNEL_CACHE_DIR) / f"tests-warm-{where}"
     if done.exists():
         return
     script = Path(__file__).with_name("kernel_warmup.py")
