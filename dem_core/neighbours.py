@@ -86,7 +86,7 @@ Signatures:
   ``_needs_rebuild(sphere_pos, ref_pos, half_skin, period) -> bool``; in every kernel
   ``period`` is a float, 0 when not periodic (one type: one compiled version serves periodic
   and closed drums; the image arithmetic is skipped by a branch on the scalar), and
-  ``kernel_period(L)`` checks and converts it;
+  ``kernel_period(L)`` converts a period to it;
   ``_remap_history(old_pairs, old_history, new_pairs, new_history)``;
   ``_pair_owners(pairs, sphere_body, nb, n_owners) -> (bodies, first, cross, cross_first,
   cross_body_first, cross_body)``, all int32: (T+1,), (T+1,), (c,), (T+1,), (nb+1,), (c,).
@@ -158,7 +158,7 @@ def _grid(body_pos, cell_min, max_cells, period):
 # The kernels below take `period` as a float: > 0 periodic z, 0 not periodic. One argument type,
 # so one compiled version serves both kinds of drum (a None for "not periodic" would make Numba
 # compile a second copy of every kernel, and of the force loop they inline into); the branch on
-# the scalar is measured in benchmarks/bench_engine.py --period-ab.
+# the scalar is measured by benchmarks/bench_ab.sh with bench_engine.py --periodic both.
 @jit(**JIT)
 def _z_cells(cz, nz, period):
     """First z cell and number of z cells around cell cz: clipped at the ends when not
