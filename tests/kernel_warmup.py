@@ -3,15 +3,15 @@
 On a cold cache (a fresh clone, or any edit of dem_core/, which keys the cache) every pytest-xdist
 worker, and every `seedcal` subprocess a test starts, compiles the same kernels at the same time:
 Numba looks in the cache only when a signature is first called, so none of them finds the
-others' work. tests/conftest.py runs the parts below once, in parallel processes, before the
-workers start; the workers and subprocesses then load the kernels from the cache. The parts run
-in one process, in order: they share most kernels, which parallel processes would each compile.
+others' work. tests/conftest.py runs the parts below once, before the workers start; the
+workers and subprocesses then load the kernels from the cache. The parts run in one process, in
+order: they share most kernels, which parallel processes would each compile.
 
     python tests/kernel_warmup.py [drum_periodic] [drum_open] [lab]    # no name: all (conftest)
 
 Each part runs the smallest real case of its kernels (a few hundred steps), so it compiles the
-signatures the tests call: periodic and non-periodic drums (the period is a float or None in
-the kernels, two specialisations), the virtual lab's drop, collide and incline.
+signatures the tests call: periodic and closed drums (one compiled version serves both, the
+period being a float, 0 when closed), the virtual lab's drop, collide and incline.
 """
 from __future__ import annotations
 
