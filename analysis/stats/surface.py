@@ -128,6 +128,8 @@ class CompiledSurface:
         keys, inv = np.unique(powers, axis=0, return_inverse=True)
         self.coef = np.bincount(inv.ravel(), weights=a, minlength=len(keys))
         self.powers = keys
+        self._p = keys.astype(int)
+        self._top = int(keys.max()) if keys.size else 0
         self.centre = np.array([fmap[n].centre for n in free])
         self.half = np.array([fmap[n].half_range for n in free])
 
@@ -135,28 +137,28 @@ class CompiledSurface:
         return (np.atleast_2d(np.asarray(X, dtype=float)) - self.centre) / self.half
 
     def _powers_of(self, Z):
-        top = int(self.powers.max()) if self.powers.size else 0
-        return [np.stack([Z[:, i] ** k for k in range(top + 1)], axis=1) for i in range(Z.shape[1])]
+        """z_i^k for k = 0..top as one array, shape (n, d, top + 1)."""
+        return np.stack([Z ** k for k in range(self._top + 1)], axis=2)
 
     def value(self, X) -> np.ndarray:
         Z = self.coded(X)
         zp = self._powers_of(Z)
-        p = self.powers.astype(int)
+        p = self._p
         mono = np.ones((Z.shape[0], len(self.coef)))
         for i in range(Z.shape[1]):
-            mono *= zp[i][:, p[:, i]]
+            mono *= zp[:, i, p[:, i]]
         return mono @ self.coef
 
     def grad(self, X) -> np.ndarray:
         Z = self.coded(X)
         n, d = Z.shape
         zp = self._powers_of(Z)
-        p = self.powers.astype(int)
+        p = self._p
         out = np.empty((n, d))
         for j in range(d):
             mono = np.ones((n, len(self.coef)))
             for i in range(d):
-                mono *= zp[i][:, np.maximum(p[:, i] - 1, 0) if i == j else p[:, i]]
+                mono *= zp[:, i, np.maximum(p[:, i] - 1, 0) if i == j else p[:, i]]
             out[:, j] = (mono @ (self.coef * p[:, j])) / self.half[j]
         return out
 
