@@ -14,8 +14,21 @@ For each high run i, leave it out and predict it from the rest; the held-out err
 as an RMSE [deg], for seedcal's angle and the steady mean. Factors E, F, G over Table 8's
 levels. The low runs (all 17) and the high runs share each point's packing seed.
 
+With all 17 high runs, the calibration itself (issue 31's comparison, at the fidelities this
+machine can afford): the plain design is the 17-run Box-Behnken at the high fidelity, its full
+quadratic inverted at G = 0.01 to the target; the multi-fidelity one is the sequential design of
+`doe.multifidelity_campaign` replayed over the pool of committed runs (each point has one low and
+one high packing, so a run is taken from the pool instead of simulated): 2 d + 2 low runs at a
+maximin subset of the 17 points, 3 high runs among them, then one run at a time by
+`choose_next_run`'s information about the target contour (at G = 0.01) per unit cost, at most 5
+high runs, within a quarter of the plain design's cost; its co-kriging inverted the same way.
+Cost is sphere-steps (spheres x steps, from each result.json), which the machine's load does not
+change. Scores: ``vs_plain_max_deg``, the largest |f_plain - target| on the multi-fidelity
+curve; ``plain_inside_band``, the share of the plain curve where the co-kriging's 95 % interval
+holds the target (the plain answer inside the multi-fidelity answer's own uncertainty).
+
     .venv/bin/python benchmarks/bench_multifidelity_dem.py [--low smoke_solid30_capped]
-        [--high quick_solid30] [--json OUT]
+        [--high quick_solid30] [--target DEG] [--json OUT]
 """
 from __future__ import annotations
 
@@ -73,14 +86,107 @@ def rmse(frame: pd.DataFrame, method: str) -> float | None:
     return float(np.sqrt(np.mean(d * d)))
 
 
+Z95 = 1.959963984540054
+
+
+def _fixed() -> dict:
+    """G at the inversion: the study's seed-seed rolling friction (data/calibrated_parameters.toml)."""
+    from analysis.study import study_fixed
+    return study_fixed()
+
+
+def _coded(frame: pd.DataFrame, factors) -> np.ndarray:
+    return np.column_stack([f.to_coded(frame[f.name].to_numpy(dtype=float)) for f in factors])
+
+
+def _curve_scores(fit, inv, plain_fit, plain_inv, target, free) -> dict:
+    """The multi-fidelity answer against the plain one (module docstring)."""
+    fixed = _fixed()
+    curve = pd.DataFrame(inv.curve, columns=free).assign(**fixed) if inv.reachable else pd.DataFrame()
+    pcurve = pd.DataFrame(plain_inv.curve, columns=free).assign(**fixed) if plain_inv.reachable else pd.DataFrame()
+    out = {"reachable": bool(inv.reachable), "vs_plain_max_deg": None, "plain_inside_band": None}
+    if len(curve):
+        out["vs_plain_max_deg"] = float(np.max(np.abs(plain_fit.predict(curve)["predicted"] - target)))
+    if len(pcurve):
+        p = fit.predict(pcurve)
+        out["plain_inside_band"] = float(np.mean(np.abs(p["predicted"] - target) <= Z95 * p["se_fit"] + 1e-12))
+        out["band_half_width_deg"] = float(np.median(Z95 * p["se_fit"]))
+    return out
+
+
+def pool_calibration(low: pd.DataFrame, high: pd.DataFrame, column: str, target: float, *, max_high: int = 5,
+                     share: float = 0.25, seed: int = 0) -> dict:
+    """The plain high-fidelity Box-Behnken against the multi-fidelity design replayed over the
+    pool of committed runs (module docstring); `low` and `high` hold the same 17 points."""
+    from analysis.stats.cokriging import fit_multifidelity
+    from analysis.stats.inversion import invert
+    from analysis.stats.rsm import fit_response_surface
+    from doe.multifidelity_campaign import _maximin_subset, choose_next_run
+    from scipy.stats import qmc
+    factors = _factors()
+    cols = ["E", "F", "G"]
+    free = ["E", "F"]
+    low, high = (f.sort_values("run").reset_index(drop=True) for f in (low, high))
+    if list(low["run"]) != list(high["run"]):
+        raise ValueError("pool_calibration: the low and high runs must be the same points")
+    Z = _coded(high, factors)
+    cost = {"low": float(low["sphere_steps"].mean()), "high": float(high["sphere_steps"].mean())}
+    plain_cost = float(high["sphere_steps"].sum())
+    budget = share * plain_cost
+    plain_fit = fit_response_surface(high[cols + [column]], column, factors=factors, model="quadratic")
+    fixed = _fixed()
+    plain_inv = invert(plain_fit, target, fixed=fixed)
+    # the contour's candidates: a Sobol set over E, F at G = 0.01 (coded -1), as the live design
+    cand = np.column_stack([qmc.Sobol(2, scramble=True, seed=seed).random_base2(8) * 2 - 1,
+                            np.full(256, factors[2].to_coded(fixed["G"]))])
+    taken = {"low": list(_maximin_subset(Z, 2 * len(cols) + 2))}
+    taken["high"] = [taken["low"][i] for i in _maximin_subset(Z[taken["low"]], 3)]
+
+    def frame():
+        return pd.concat([low.loc[taken["low"], cols + [column]].assign(fidelity="low"),
+                          high.loc[taken["high"], cols + [column]].assign(fidelity="high")], ignore_index=True)
+
+    def spent():
+        return cost["low"] * len(taken["low"]) + cost["high"] * len(taken["high"])
+
+    steps = []
+    while True:
+        fit = fit_multifidelity(frame(), column, factors, seed=seed)
+        m, sd = fit.mean_and_sd(cand)
+        choice, _ = choose_next_run(fit, cand, Z[taken["low"]], m, sd, target, cost, budget - spent(),
+                                    len(taken["high"]) < max_high, 1e-3, runs=Z, high_pts=Z[taken["high"]])
+        if choice is None:
+            break
+        zc, level, info, _, with_low = choice
+        i = int(np.argmin(np.sum((Z - zc) ** 2, axis=1)))
+        if with_low:
+            taken["low"].append(i)
+        taken[level].append(i)
+        steps.append({"run": int(high.loc[i, "run"]), "fidelity": level, "information_nats": info})
+    inv = invert(fit, target, fixed=fixed)
+    return {"target": target, "cost_sphere_steps": cost, "plain_cost_sphere_steps": plain_cost,
+            "plain": {"n_high": len(high), "reachable": bool(plain_inv.reachable),
+                      "closest": plain_inv.closest},
+            "multifidelity": {"n_low": len(taken["low"]), "n_high": len(taken["high"]),
+                              "low_runs": [int(high.loc[i, "run"]) for i in taken["low"]],
+                              "high_runs": [int(high.loc[i, "run"]) for i in taken["high"]],
+                              "cost_share_of_plain": spent() / plain_cost, "rho": float(fit.rho),
+                              "closest": inv.closest, "steps": steps,
+                              **_curve_scores(fit, inv, plain_fit, plain_inv, target, free)}}
+
+
 def main(argv=None) -> int:
     import bench_table9 as B
     from machine_info import machine
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--low", default="smoke_solid30_capped")
     ap.add_argument("--high", default="quick_solid30")
+    ap.add_argument("--target", type=float, default=None,
+                    help="angle the calibration inverts to [deg] (default the study's, data/target_angle.toml)")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
+    from analysis.study import study_target
+    target = study_target()["value"] if a.target is None else float(a.target)
     runs = B.committed_runs(ROOT / "benchmarks" / "results" / "table9")
     low, high = (runs[runs["set-up"] == s].sort_values("run").reset_index(drop=True) for s in (a.low, a.high))
     if len(low) < 10 or len(high) < 3:
@@ -98,6 +204,17 @@ def main(argv=None) -> int:
         print(f"\n{column}: held-out RMSE [deg] " + ", ".join(f"{m} {'-' if v is None else f'{v:.2f}'}"
                                                            for m, v in scores.items()))
         print(f.to_string(index=False, float_format=lambda v: f"{v:.2f}"))
+        if len(high) == 17 and len(low) == 17:
+            cal = pool_calibration(low, high, column, target)
+            out["responses"][column]["calibration"] = cal
+            mf = cal["multifidelity"]
+            print(f"calibration to {target:g} deg at G = 0.01: plain ({cal['plain']['n_high']} high runs) "
+                  f"{'reaches it' if cal['plain']['reachable'] else 'does not reach it'}; multi-fidelity "
+                  f"{mf['n_low']} low + {mf['n_high']} high runs (high: {mf['high_runs']}), "
+                  f"{mf['cost_share_of_plain']:.3f} of the plain cost, rho {mf['rho']:.2f}, "
+                  f"{'reaches it' if mf['reachable'] else 'does not reach it'}; its curve against the plain "
+                  f"quadratic: max |f_plain - target| {mf['vs_plain_max_deg']}; plain curve inside its 95 % band: "
+                  f"{mf['plain_inside_band']}")
     if a.json:
         from seedcal.atomic import write_text
         from seedcal.jsonio import dumps

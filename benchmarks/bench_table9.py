@@ -200,7 +200,8 @@ def committed_runs(root: Path) -> pd.DataFrame:
                      "angle_deg": r["angle_deg"], "angle_mean_deg": r["angle_mean_deg"], "regime": r["regime"],
                      "bed_rotation": float(np.median(frames["bed_rotation"].iloc[len(frames) // 2:])),
                      "bulk_fill": (r.get("bed") or {}).get("fill_ratio"),
-                     "law": flat.get("engine.tangential_limit"), "wall_s": r["wall_s"]})
+                     "law": flat.get("engine.tangential_limit"), "wall_s": r["wall_s"],
+                     "sphere_steps": float(r.get("n_spheres", np.nan)) * float(r.get("steps", np.nan))})
     return pd.DataFrame(rows)
 
 
@@ -209,7 +210,7 @@ def committed_table(root: Path) -> str:
     runs = committed_runs(root)
     names = {"table9_deg": "Table 9", "angle_deg": "angle", "angle_mean_deg": "steady mean",
              "bed_rotation": "bed rotation", "bulk_fill": "bulk fill", "wall_s": "wall [s]"}
-    runs = runs.drop(columns="table9_printed_deg").assign(wall_s=runs["wall_s"].round().astype(int))
+    runs = runs.drop(columns=["table9_printed_deg", "sphere_steps"]).assign(wall_s=runs["wall_s"].round().astype(int))
     return markdown(runs.rename(columns=names))
 
 

@@ -467,17 +467,27 @@ def _surrogate_frame(done, names, response) -> pd.DataFrame:
                          "y": done[response].astype(float).to_numpy()})
 
 
-def choose_next_run(model, cand, low_pts, m, s, target, cost, left_s, allow_high, min_information):
+def choose_next_run(model, cand, low_pts, m, s, target, cost, left_s, allow_high, min_information, *,
+                    runs=None, high_pts=None):
     """The best run affordable with `left_s` among those telling at least `min_information`:
     ``((coded point, fidelity, information [nats], information per CPU s, add a low run), None)``;
     ``(None, best information)`` when no affordable run tells enough; ``(None, None)`` when none
-    is affordable."""
+    is affordable.
+
+    The runs considered are at `runs` (coded), by default the candidates and the low runs'
+    points. `high_pts`, when given, hold a high run already and are not offered one again (a
+    pool of finished runs, one packing per point; a live design may repeat a high run)."""
     v = np.maximum(s ** 2, 1e-300)
     w = np.exp(-0.5 * ((m - target) / np.sqrt(v)) ** 2)
-    R = np.vstack([cand, low_pts]) if len(low_pts) else cand
+    if runs is not None:
+        R = np.atleast_2d(np.asarray(runs, dtype=float))
+    else:
+        R = np.vstack([cand, low_pts]) if len(low_pts) else cand
     red = model.variance_reduction(cand, R)
     key = {tuple(np.round(p, 9)) for p in low_pts}
     has_low = np.array([tuple(np.round(p, 9)) in key for p in R])
+    hkey = {tuple(np.round(p, 9)) for p in (high_pts if high_pts is not None else [])}
+    has_high = np.array([tuple(np.round(p, 9)) in hkey for p in R])
     best, best_info = None, None
     for level in LEVELS:
         if level == "high" and not allow_high:
@@ -487,6 +497,8 @@ def choose_next_run(model, cand, low_pts, m, s, target, cost, left_s, allow_high
         c = np.full(len(R), cost[level]) + (0.0 if level == "low" else np.where(has_low, 0.0, cost["low"]))
         if level == "low":   # a low run where one already is would repeat it
             info = np.where(has_low, 0.0, info)
+        else:
+            info = np.where(has_high, 0.0, info)
         ok = c <= left_s + 1e-9
         if not ok.any():
             continue

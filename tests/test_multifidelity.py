@@ -192,3 +192,30 @@ def test_dem_benchmark_held_out_errors_on_a_known_offset():
     expected = [-r[i] + np.mean(np.delete(r, i)) for i in range(len(r))]
     np.testing.assert_allclose(f["low_plus_offset"] - f["observed"], expected, atol=1e-9)
     assert D.rmse(f, "cokriging") < D.rmse(f, "high_mean")
+
+
+def test_dem_benchmark_pool_calibration_learns_a_constant_offset():
+    """bench_multifidelity_dem.py's calibration replayed over a pool of finished runs: Table 9
+    as the low fidelity (cost 1) and Table 9 - 5 deg as the high (cost 10). The plain design is
+    the high quadratic; the design takes low and high runs from the pool within a quarter of
+    its cost, each high run where a low one is, never the same high point twice, and the
+    co-kriging finds the offset (rho ~ 1) and a curve at the plain answer."""
+    import sys
+    from pathlib import Path
+
+    from seedcal.data import load_table
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_multifidelity_dem as D
+    sys.path.pop(0)
+    t9 = load_table("table9_bbd_angles")
+    cal = D.pool_calibration(t9.assign(sphere_steps=1.0),
+                             t9.assign(angle_deg=t9["angle_deg"] - 5.0, sphere_steps=10.0), "angle_deg", 38.6)
+    mf = cal["multifidelity"]
+    assert cal["plain_cost_sphere_steps"] == 170.0 and cal["plain"]["reachable"]
+    assert 3 <= mf["n_high"] <= 5 and mf["cost_share_of_plain"] <= 0.25
+    assert mf["cost_share_of_plain"] == pytest.approx((mf["n_low"] + 10 * mf["n_high"]) / 170)
+    assert set(mf["high_runs"]) <= set(mf["low_runs"]) and len(set(mf["low_runs"])) == mf["n_low"]
+    centre = {3, 7, 11, 12, 17}    # one coded point: at most one high run there
+    assert len(centre & set(mf["high_runs"])) <= 1
+    assert mf["rho"] == pytest.approx(1.0, abs=0.1)
+    assert mf["reachable"] and mf["vs_plain_max_deg"] < 1.5 and mf["plain_inside_band"] > 0.5
