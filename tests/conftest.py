@@ -39,11 +39,37 @@ SLOW_TESTS = {
 }
 
 
+# The test files that run the Numba kernels (by what they import and call). They go after the
+# others, so that on a cold cache the workers run the rest while the kernels compile
+# (pytest_configure); one that is missing here still waits for the kernels where it needs them.
+KERNEL_TESTS = (
+    "tests/test_adaptive_campaign.py", "tests/test_angle.py", "tests/test_angle_series.py",
+    "tests/test_bench_engine.py", "tests/test_cli_angle.py", "tests/test_cli_measure.py", "tests/test_dumps.py",
+    "tests/test_mass_properties.py", "tests/test_measure.py", "tests/test_render.py",
+    "tests/test_calibrate.py", "tests/test_campaign.py", "tests/test_chung_ooi.py", "tests/test_cli_lab.py",
+    "tests/test_cli_simulate.py", "tests/test_contact_", "tests/test_drum.py", "tests/test_engine.py",
+    "tests/test_export.py", "tests/test_faults.py", "tests/test_fill_waves.py", "tests/test_filling.py",
+    "tests/test_gp.py", "tests/test_kernel_", "tests/test_lab.py", "tests/test_multifidelity_campaign.py",
+    "tests/test_neighbours.py", "tests/test_notebooks.py", "tests/test_periodic.py",
+    "tests/test_preset_offsets.py", "tests/test_presets.py", "tests/test_rigid_body.py",
+    "tests/test_shapes.py", "tests/test_simulate.py", "tests/test_slip.py", "tests/test_wall_rolling.py",
+    "tests/test_walls.py",
+)
+_WARMUP_ENV = "SEEDCAL_TESTS_WARMUP"     # "PID:MARKER" of the warm-up the workers wait for
+_WARMUP_WAIT_S = 1800                    # a warm-up gone quiet this long is given up on
+
+
 def pytest_configure(config):
     """A whole run (no test paths given) with pytest-xdist workers and a cold kernel cache
-    compiles the kernels once first (tests/kernel_warmup.py says why); a warm cache costs
-    nothing more than the check, and a run of chosen tests compiles only what they use."""
-    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+    compiles the kernels once (tests/kernel_warmup.py says why), in a process of its own while
+    the workers start on the tests that need no kernel; a worker's first compile of a dem_core
+    kernel waits for it (`_wait_for_warmup`). A warm cache costs nothing more than the check,
+    and a run of chosen tests compiles only what they use."""
+    if hasattr(config, "workerinput"):
+        if os.environ.get(_WARMUP_ENV):
+            _wait_before_compiling()
+        return
+    if not getattr(config.option, "numprocesses", None):
         return
     if config.args_source == pytest.Config.ArgsSource.ARGS:
         return
@@ -51,7 +77,6 @@ def pytest_configure(config):
         return
     import subprocess
     import sys
-    import time
     from pathlib import Path
 
     import hashlib
@@ -65,16 +90,73 @@ def pytest_configure(config):
     done = Path(KERNEL_CACHE_DIR) / f"tests-warm-{where}"
     if done.exists():
         return
+    done.with_name(done.name + ".failed").unlink(missing_ok=True)
     script = Path(__file__).with_name("kernel_warmup.py")
-    t0 = time.perf_counter()
-    sys.stderr.write("seedcal tests: compiling the Numba kernels once before the workers start "
+    sys.stderr.write("seedcal tests: compiling the Numba kernels once, beside the tests that need none "
                      "(a cold cache: fresh clone or dem_core edited)...\n")
-    code = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
-    if code.returncode != 0:     # the tests that use the kernels fail and say why
-        sys.stderr.write(f"seedcal tests: kernel warm-up failed:\n{code.stderr[-2000:]}\n")
+    proc = subprocess.Popen([sys.executable, str(script), "--done", str(done)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    os.environ[_WARMUP_ENV] = f"{proc.pid}:{done}"     # the workers, started after this, inherit it
+    config._seedcal_warmup = (proc, done)
+
+
+def pytest_unconfigure(config):
+    warm = getattr(config, "_seedcal_warmup", None)
+    if warm is None:
         return
-    done.write_text(f"{time.perf_counter() - t0:.0f} s\n")
-    sys.stderr.write(f"seedcal tests: kernels compiled in {time.perf_counter() - t0:.0f} s\n")
+    proc, done = warm
+    if proc.poll() is None:            # the run ended first (interrupted, or few tests): stop it
+        proc.terminate()
+        proc.wait()
+    os.environ.pop(_WARMUP_ENV, None)
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    warm = getattr(config, "_seedcal_warmup", None)
+    if warm is None:
+        return
+    _, done = warm
+    failed = done.with_name(done.name + ".failed")
+    if done.exists():
+        terminalreporter.write_line(f"seedcal tests: the kernel warm-up took {done.read_text().strip()}, "
+                                    f"beside the tests that need no kernel")
+    elif failed.exists():
+        terminalreporter.write_line(f"seedcal tests: the kernel warm-up failed (each worker compiled what it "
+                                    f"needed):\n{failed.read_text()[-2000:]}")
+
+
+def _warmup_over(pid: int, done) -> bool:
+    """The warm-up wrote its marker (or its failure), or its process is gone."""
+    from pathlib import Path
+    done = Path(done)
+    if done.exists() or done.with_name(done.name + ".failed").exists():
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as fh:      # a zombie (not reaped yet) has ended too
+            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
+def _wait_before_compiling():
+    """In a worker: Numba's first compile of a dem_core kernel waits until the warm-up has
+    filled the cache, then finds the kernel there. Other functions compile at once."""
+    import time
+
+    from numba.core.dispatcher import Dispatcher
+    pid, done = os.environ[_WARMUP_ENV].split(":", 1)
+    compile_ = Dispatcher.compile
+    state = {"over": False}
+
+    def compile(self, sig):
+        if not state["over"] and getattr(self.py_func, "__module__", "").startswith("dem_core"):
+            t0 = time.monotonic()
+            while not _warmup_over(int(pid), done) and time.monotonic() - t0 < _WARMUP_WAIT_S:
+                time.sleep(0.2)
+            state["over"] = True
+        return compile_(self, sig)
+
+    Dispatcher.compile = compile
 
 
 def pytest_addoption(parser):
@@ -92,6 +174,8 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.slow)
     skip_validate = pytest.mark.skip(reason="long simulation: run with --validate")
     skip_slow = pytest.mark.skip(reason=f"slow tier: {SLOW_COMMAND}")
+    # the kernels' tests last (a stable sort: each group keeps its order)
+    items.sort(key=lambda item: item.nodeid.startswith(KERNEL_TESTS))
     for item in items:
         if "validate" in item.keywords and not validate:
             item.add_marker(skip_validate)

@@ -1,13 +1,18 @@
-"""Compile seedcal's Numba kernels into the on-disk cache before the default tier's workers start.
+"""Compile seedcal's Numba kernels into the on-disk cache once for the default tier's workers.
 
 On a cold cache (a fresh clone, or any edit of dem_core/, which keys the cache) every pytest-xdist
 worker, and every `seedcal` subprocess a test starts, compiles the same kernels at the same time:
 Numba looks in the cache only when a signature is first called, so none of them finds the
-others' work. tests/conftest.py runs the parts below once, before the workers start; the
-workers and subprocesses then load the kernels from the cache. The parts run in one process, in
-order: they share most kernels, which parallel processes would each compile.
+others' work. tests/conftest.py starts the parts below once in a process of their own while the
+workers run the tests that need no kernel; a worker's first compile of a dem_core kernel waits
+for this process, then loads the kernels from the cache. The parts run in one process, in
+order: they share most kernels (the lab's compile alone takes 104 s of CPU, the drum's 87, all
+three 105), which parallel processes would each compile.
 
-    python tests/kernel_warmup.py [drum_periodic] [drum_open] [lab]    # no name: all (conftest)
+    python tests/kernel_warmup.py [--done FILE] [drum_periodic] [drum_open] [lab]    # no name: all
+
+``--done FILE`` (conftest's): on success FILE gets the seconds it took; on a failure FILE.failed
+gets the error, so that the tests waiting for it go on and compile what they need themselves.
 
 Each part runs the smallest real case of its kernels (a few hundred steps), so it compiles the
 signatures the tests call: periodic and closed drums (one compiled version serves both, the
@@ -17,6 +22,9 @@ from __future__ import annotations
 
 import sys
 import tempfile
+import time
+import traceback
+from pathlib import Path
 
 from test_simulate import TINY  # (this folder is on sys.path, as for the tests)
 
@@ -49,12 +57,29 @@ PARTS = {
 
 
 def main(argv) -> int:
+    argv = list(argv)
+    done = None
+    if "--done" in argv:
+        i = argv.index("--done")
+        if i + 1 >= len(argv):
+            argv.append("--done needs a FILE")
+        else:
+            done = argv[i + 1]
+            del argv[i:i + 2]
     unknown = [a for a in argv if a not in PARTS]
     if unknown:
-        print(f"usage: python tests/kernel_warmup.py [{'] ['.join(PARTS)}]", file=sys.stderr)
+        print(f"usage: python tests/kernel_warmup.py [--done FILE] [{'] ['.join(PARTS)}]", file=sys.stderr)
         return 2
-    for part in argv or PARTS:
-        PARTS[part]()
+    t0 = time.perf_counter()
+    try:
+        for part in argv or PARTS:
+            PARTS[part]()
+    except BaseException:
+        if done is not None:
+            Path(done + ".failed").write_text(traceback.format_exc()[-4000:])
+        raise
+    if done is not None:
+        Path(done).write_text(f"{time.perf_counter() - t0:.0f} s\n")
     return 0
 
 

@@ -1,7 +1,10 @@
-"""tests/kernel_warmup.py, which tests/conftest.py runs before the workers of a whole run start."""
+"""tests/kernel_warmup.py, which tests/conftest.py runs beside the workers of a whole run."""
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+import pytest
 
 import kernel_warmup
 
@@ -25,3 +28,64 @@ def test_the_period_is_one_argument_type_for_closed_and_periodic_drums():
     from dem_core.neighbours import kernel_period
     assert type(kernel_period(0.0)) is type(kernel_period(0.04)) is float
     assert kernel_period(0.0) == 0.0 and kernel_period(0.04) == 0.04
+
+
+def test_done_marker_on_success_and_failure_file_on_error(tmp_path, monkeypatch):
+    done = tmp_path / "tests-warm-x"
+    monkeypatch.setitem(kernel_warmup.PARTS, "nothing", lambda: None)
+    assert kernel_warmup.main(["--done", str(done), "nothing"]) == 0
+    assert done.read_text().endswith(" s\n")
+
+    def boom():
+        raise RuntimeError("no compiler here")
+    monkeypatch.setitem(kernel_warmup.PARTS, "boom", boom)
+    failed = tmp_path / "tests-warm-y.failed"
+    with pytest.raises(RuntimeError):
+        kernel_warmup.main(["--done", str(tmp_path / "tests-warm-y"), "boom"])
+    assert "no compiler here" in failed.read_text() and not (tmp_path / "tests-warm-y").exists()
+    assert kernel_warmup.main(["--done"]) == 2
+
+
+def test_workers_wait_for_a_warmup_until_its_marker_or_its_end(tmp_path):
+    """conftest's test of whether the warm-up the workers wait for is over."""
+    import os
+
+    from conftest import _warmup_over
+    done = tmp_path / "tests-warm-z"
+    assert not _warmup_over(os.getpid(), done)           # running (this process), no marker yet
+    done.with_name(done.name + ".failed").write_text("x")
+    assert _warmup_over(os.getpid(), done)               # failed: the workers compile themselves
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 60:     # ended, not reaped yet: a zombie, as the controller's child is
+        with open(f"/proc/{child.pid}/stat") as fh:
+            if fh.read().rsplit(")", 1)[1].split()[0] == "Z":
+                break
+        time.sleep(0.05)
+    assert _warmup_over(child.pid, tmp_path / "none")
+    child.wait()
+    assert _warmup_over(child.pid, tmp_path / "none")     # reaped: no such process
+
+
+def test_a_workers_first_kernel_compile_waits_for_the_warmup(tmp_path):
+    """In a worker of a cold run (conftest._wait_before_compiling), the first call of a dem_core
+    kernel waits until the warm-up's marker appears; a function of another module does not."""
+    code = f"""
+import os, sys, threading, time
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+import numpy as np, numba
+marker = {str(tmp_path / "tests-warm-w")!r}
+os.environ["SEEDCAL_TESTS_WARMUP"] = f"{{os.getpid()}}:{{marker}}"
+import conftest
+conftest._wait_before_compiling()
+numba.njit(lambda x: x + 1)(1)     # not a dem_core kernel: compiles with no marker ever written
+from dem_core.angle import _rasterise_disks
+threading.Timer(1.5, lambda: open(marker, "w").write("1 s")).start()
+t0 = time.monotonic()
+_rasterise_disks(np.zeros(1), np.zeros(1), np.ones(1), 0.0, 0.0, 0.5, np.zeros((2, 2), dtype=np.bool_))
+print("kernel", time.monotonic() - t0)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    t = dict(line.split() for line in out.stdout.splitlines())
+    assert float(t["kernel"]) >= 1.4
