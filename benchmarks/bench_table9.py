@@ -114,7 +114,9 @@ def compare(runs: pd.DataFrame, offset_deg: float = 0.0, column: str = "angle_de
         ref = runs[col].to_numpy()
         d = sim - ref
         slope = float(np.polyfit(ref, sim, 1)[0]) if len(ref) > 2 and np.ptp(ref) > 0 else None
+        # less the bias: the RMSE that a constant offset, were it known exactly, would leave
         out[name] = {"rmse_deg": float(np.sqrt(np.mean(d * d))), "bias_deg": float(np.mean(d)),
+                     "rmse_less_bias_deg": float(np.sqrt(np.mean((d - d.mean()) ** 2))),
                      "slope": slope, "n": int(len(d))}
     return out
 
@@ -239,7 +241,9 @@ def committed_summary(root: Path) -> pd.DataFrame:
         eq2_f = _equation2()["F"]
         rows.append({"set-up": name, "runs": len(runs), "flowed": int((runs["regime"] != "slipping").sum()),
                      "RMSE": c["rmse_deg"], "bias": c["bias_deg"], "slope": c["slope"],
+                     "RMSE less bias": c["rmse_less_bias_deg"],
                      "RMSE (steady mean)": cm["rmse_deg"], "bias (steady mean)": cm["bias_deg"],
+                     "RMSE less bias (steady mean)": cm["rmse_less_bias_deg"],
                      "F effect / Eq. 2": None if fit is None else fit["F_effect_ratio"],
                      "F pairs": n_pairs, "F effect from pairs / Eq. 2": None if f_pairs is None else f_pairs / eq2_f,
                      "F effect from pairs / Table 9's pairs": None if f_pairs is None else f_pairs / f_pairs_t9,

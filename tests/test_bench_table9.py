@@ -65,11 +65,13 @@ def test_committed_summary_of_table9_itself_is_a_perfect_fit(tmp_path):
     assert s.loc["exact", "runs"] == 17 and s.loc["exact", "flowed"] == 17
     assert s.loc["exact", "RMSE"] == pytest.approx(0.0, abs=1e-12)
     assert s.loc["exact", "RMSE (steady mean)"] == pytest.approx(1.0)
+    assert s.loc["exact", "RMSE less bias (steady mean)"] == pytest.approx(0.0, abs=1e-9)   # a constant 1 deg
     assert s.loc["exact", "F effect / Eq. 2"] == pytest.approx(1.0, abs=0.002)
     assert s.loc["exact", "F effect / Eq. 2 (steady mean)"] == pytest.approx(1.0, abs=0.002)   # 1 deg lower
     centre = [45.82, 47.16, 47.18, 46.60, 46.70]                   # Table 9's five centre runs
     assert s.loc["exact", "centre SD"] == pytest.approx(float(np.std(centre, ddof=1)))
     assert s.loc["high", "flowed"] == 1 and s.loc["high", "bias"] == pytest.approx(2.0)
+    assert s.loc["high", "RMSE"] == pytest.approx(2.0) and s.loc["high", "RMSE less bias"] == pytest.approx(0.0, abs=1e-9)
     assert s.loc["high", "F effect / Eq. 2"] is None or pd.isna(s.loc["high", "F effect / Eq. 2"])
     # one pair, both runs 2 deg high: the pair's F effect is Table 9's own over that pair
     assert s.loc["high", "F pairs"] == 1
