@@ -257,6 +257,32 @@ def committed_summary(root: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def beside_table10(root: Path, setup: str) -> pd.DataFrame:
+    """The quadratic of one committed set-up's 17 runs beside Table 10 and Equation 2, for both
+    angle definitions: coded coefficients, then each ANOVA source's p, then the fit statistics
+    (Table 10's from data/table10_fit_statistics.toml)."""
+    from seedcal import data
+    runs = committed_runs(root)
+    runs = runs[runs["set-up"] == setup].sort_values("run")
+    fits = {what: fit_against_table10(runs, column=col)
+            for what, col in (("seedcal's angle", "angle_deg"), ("steady mean", "angle_mean_deg"))}
+    if any(f is None for f in fits.values()):
+        raise SystemExit(f"bench_table9: {setup!r} has {runs['run'].nunique()} of Table 9's 17 runs committed")
+    stats10 = data.load_properties("table10_fit_statistics")
+    first = next(iter(fits.values()))
+    rows = [{"": f"{c['term']} (coded) [deg]", "Table 10 / Equation 2": c["equation2"],
+             **{w: f["coefficients"][i]["coded"] for w, f in fits.items()}}
+            for i, c in enumerate(first["coefficients"])]
+    rows += [{"": f"{a['source']} p" if a["source"] != "Pure Error" else "pure error SS",
+              "Table 10 / Equation 2": a["p_table10"] if a["source"] != "Pure Error" else a["ss_table10"],
+              **{w: (f["anova"][i]["p"] if a["source"] != "Pure Error" else f["anova"][i]["ss"]) for w, f in fits.items()}}
+             for i, a in enumerate(first["anova"]) if a["source"] not in ("Residual", "Cor Total")]
+    for key in ("r2", "adj_r2", "pred_r2", "adeq_precision"):
+        rows.append({"": key, "Table 10 / Equation 2": stats10.get(key), **{w: f["fit"].get(key) for w, f in fits.items()}})
+    # Equation 2 is the reduced model: its struck-out terms have no coefficient
+    return pd.DataFrame(rows).astype(object).where(lambda f: f.notna(), "-")
+
+
 def paired_differences(root: Path, base: str, other: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The committed runs of set-up `other` against those of `base` with the same run numbers
     (the same packing seed: a paired comparison of one change), per run and summarised: mean
@@ -298,6 +324,11 @@ def main(argv=None) -> int:
                 raise SystemExit("usage: bench_table9.py --committed --paired BASE OTHER (set-up folders)")
             per, summary = paired_differences(root, sys.argv[3], sys.argv[4])
             print(markdown(per) + "\n\n" + markdown(summary))
+            return 0
+        if sys.argv[2:3] == ["--fit"]:
+            if len(sys.argv) != 4:
+                raise SystemExit("usage: bench_table9.py --committed --fit SET-UP (a set-up with all 17 runs)")
+            print(markdown(beside_table10(root, sys.argv[3])))
             return 0
         print(committed_table(root) + "\n\n" + markdown(committed_summary(root)))
         return 0

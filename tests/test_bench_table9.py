@@ -54,6 +54,26 @@ def _fake_committed_run(folder: Path, run: int, angle: float, regime: str = "cas
     (d / "angle_series.csv").write_text("# a series\nt_s,bed_rotation\n0,0.9\n1,0.95\n")
 
 
+def test_beside_table10_of_table9_itself_is_table10(tmp_path):
+    # Table 9 (run 5 as Table 10 needs it) gives Equation 2's coefficients and Table 10's
+    # statistics in the seedcal column; the steady mean, 1 deg lower, only a lower intercept
+    t9 = B.table9().set_index("run")
+    for run in range(1, 18):
+        _fake_committed_run(tmp_path / "exact", run, float(t9.loc[run, "angle_deg"]))
+    (tmp_path / "few").mkdir()
+    _fake_committed_run(tmp_path / "few", 1, 40.0)
+    t = B.beside_table10(tmp_path, "exact").set_index("")
+    for term in ("Intercept", "F", "E*G", "F^2"):
+        row = t.loc[f"{term} (coded) [deg]"]
+        assert row["seedcal's angle"] == pytest.approx(row["Table 10 / Equation 2"], abs=0.006)
+    assert t.loc["Intercept (coded) [deg]", "steady mean"] == pytest.approx(46.69 - 1.0, abs=0.006)
+    assert t.loc["G (coded) [deg]", "Table 10 / Equation 2"] == "-"       # struck out of Equation 2
+    assert t.loc["pred_r2", "seedcal's angle"] == pytest.approx(t.loc["pred_r2", "Table 10 / Equation 2"], abs=0.001)
+    assert t.loc["pure error SS", "seedcal's angle"] == pytest.approx(1.23, abs=0.01)
+    with pytest.raises(SystemExit, match="1 of Table 9's 17 runs"):
+        B.beside_table10(tmp_path, "few")
+
+
 def test_committed_summary_of_table9_itself_is_a_perfect_fit(tmp_path):
     t9 = B.table9().set_index("run")
     for run in range(1, 18):                       # a set-up that reproduces Table 9 exactly
