@@ -117,7 +117,9 @@ def _curve_scores(fit, inv, plain_fit, plain_inv, target, free) -> dict:
 def pool_calibration(low: pd.DataFrame, high: pd.DataFrame, column: str, target: float, *, max_high: int = 5,
                      share: float = 0.25, seed: int = 0) -> dict:
     """The plain high-fidelity Box-Behnken against the multi-fidelity design replayed over the
-    pool of committed runs (module docstring); `low` and `high` hold the same 17 points."""
+    pool of committed runs (module docstring); `low` and `high` hold the same 17 points.
+    `target` [deg], or ``"mid-box"``: the plain quadratic's value at the middle of the E-F box
+    (G fixed), a contour that crosses the box whatever the fidelity's level."""
     from analysis.stats.cokriging import fit_multifidelity
     from analysis.stats.inversion import invert
     from analysis.stats.rsm import fit_response_surface
@@ -135,6 +137,9 @@ def pool_calibration(low: pd.DataFrame, high: pd.DataFrame, column: str, target:
     budget = share * plain_cost
     plain_fit = fit_response_surface(high[cols + [column]], column, factors=factors, model="quadratic")
     fixed = _fixed()
+    if target == "mid-box":   # the plain surface's contour through the middle of the E-F box
+        mid = pd.DataFrame({f.name: [f.centre] for f in factors if f.name in free}).assign(**fixed)
+        target = float(plain_fit.predict(mid)["predicted"].iloc[0])
     plain_inv = invert(plain_fit, target, fixed=fixed)
     # the contour's candidates: a Sobol set over E, F at G = 0.01 (coded -1), as the live design
     cand = np.column_stack([qmc.Sobol(2, scramble=True, seed=seed).random_base2(8) * 2 - 1,
@@ -205,16 +210,24 @@ def main(argv=None) -> int:
                                                            for m, v in scores.items()))
         print(f.to_string(index=False, float_format=lambda v: f"{v:.2f}"))
         if len(high) == 17 and len(low) == 17:
-            cal = pool_calibration(low, high, column, target)
-            out["responses"][column]["calibration"] = cal
-            mf = cal["multifidelity"]
-            print(f"calibration to {target:g} deg at G = 0.01: plain ({cal['plain']['n_high']} high runs) "
-                  f"{'reaches it' if cal['plain']['reachable'] else 'does not reach it'}; multi-fidelity "
-                  f"{mf['n_low']} low + {mf['n_high']} high runs (high: {mf['high_runs']}), "
-                  f"{mf['cost_share_of_plain']:.3f} of the plain cost, rho {mf['rho']:.2f}, "
-                  f"{'reaches it' if mf['reachable'] else 'does not reach it'}; its curve against the plain "
-                  f"quadratic: max |f_plain - target| {mf['vs_plain_max_deg']}; plain curve inside its 95 % band: "
-                  f"{mf['plain_inside_band']}")
+            out["responses"][column]["calibration"] = []
+            for tgt in (target, "mid-box"):
+                cal = pool_calibration(low, high, column, tgt)
+                out["responses"][column]["calibration"].append(cal)
+                mf, pl = cal["multifidelity"], cal["plain"]
+
+                def said(res):
+                    if res["reachable"]:
+                        return "reaches it"
+                    c = res["closest"] or {}
+                    return (f"does not reach it (closest E {c.get('E', float('nan')):.3g}, F {c.get('F', float('nan')):.3g}: "
+                            f"{c.get('predicted', float('nan')):.2f} deg)")
+                print(f"calibration to {cal['target']:.2f} deg ({'the study' if tgt == target else 'mid-box'}) at "
+                      f"G = 0.01: plain ({pl['n_high']} high runs) {said(pl)}; multi-fidelity "
+                      f"{mf['n_low']} low + {mf['n_high']} high runs (high: {mf['high_runs']}), "
+                      f"{mf['cost_share_of_plain']:.3f} of the plain cost, rho {mf['rho']:.2f}, {said(mf)}; its "
+                      f"curve against the plain quadratic: max |f_plain - target| {mf['vs_plain_max_deg']}; plain "
+                      f"curve inside its 95 % band: {mf['plain_inside_band']}")
     if a.json:
         from seedcal.atomic import write_text
         from seedcal.jsonio import dumps

@@ -219,3 +219,10 @@ def test_dem_benchmark_pool_calibration_learns_a_constant_offset():
     assert len(centre & set(mf["high_runs"])) <= 1
     assert mf["rho"] == pytest.approx(1.0, abs=0.1)
     assert mf["reachable"] and mf["vs_plain_max_deg"] < 1.5 and mf["plain_inside_band"] > 0.5
+    # "mid-box": the high quadratic's value at E, F mid-range with G at the study's 0.01
+    from analysis.stats.rsm import fit_response_surface
+    quad = fit_response_surface(t9, "angle_deg", factors=D._factors(), model="quadratic")
+    mid = D.pool_calibration(t9.assign(sphere_steps=1.0), t9.assign(angle_deg=t9["angle_deg"] - 5.0, sphere_steps=10.0),
+                             "angle_deg", "mid-box")
+    expected = float(quad.predict(pd.DataFrame({"E": [0.02], "F": [0.4], "G": [0.01]}))["predicted"].iloc[0]) - 5.0
+    assert mid["target"] == pytest.approx(expected, abs=1e-9) and mid["plain"]["reachable"]
