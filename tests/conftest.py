@@ -63,11 +63,12 @@ def pytest_configure(config):
     """A whole run (no test paths given) with pytest-xdist workers and a cold kernel cache
     compiles the kernels once (tests/kernel_warmup.py says why), in a process of its own while
     the workers start on the tests that need no kernel; a worker's first compile of a dem_core
-    kernel waits for it (`_wait_for_warmup`). A warm cache costs nothing more than the check,
-    and a run of chosen tests compiles only what they use."""
+    kernel waits for it (`kernel_warmup.wait_before_compiling`). A warm cache costs nothing more
+    than the check, and a run of chosen tests compiles only what they use."""
     if hasattr(config, "workerinput"):
         if os.environ.get(_WARMUP_ENV):
-            _wait_before_compiling()
+            from kernel_warmup import wait_before_compiling
+            wait_before_compiling(_WARMUP_ENV, _WARMUP_WAIT_S)
         return
     if not getattr(config.option, "numprocesses", None):
         return
@@ -123,40 +124,6 @@ def pytest_terminal_summary(terminalreporter, config):
     elif failed.exists():
         terminalreporter.write_line(f"seedcal tests: the kernel warm-up failed (each worker compiled what it "
                                     f"needed):\n{failed.read_text()[-2000:]}")
-
-
-def _warmup_over(pid: int, done) -> bool:
-    """The warm-up wrote its marker (or its failure), or its process is gone."""
-    from pathlib import Path
-    done = Path(done)
-    if done.exists() or done.with_name(done.name + ".failed").exists():
-        return True
-    try:
-        with open(f"/proc/{pid}/stat") as fh:      # a zombie (not reaped yet) has ended too
-            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except OSError:
-        return True
-
-
-def _wait_before_compiling():
-    """In a worker: Numba's first compile of a dem_core kernel waits until the warm-up has
-    filled the cache, then finds the kernel there. Other functions compile at once."""
-    import time
-
-    from numba.core.dispatcher import Dispatcher
-    pid, done = os.environ[_WARMUP_ENV].split(":", 1)
-    compile_ = Dispatcher.compile
-    state = {"over": False}
-
-    def compile(self, sig):
-        if not state["over"] and getattr(self.py_func, "__module__", "").startswith("dem_core"):
-            t0 = time.monotonic()
-            while not _warmup_over(int(pid), done) and time.monotonic() - t0 < _WARMUP_WAIT_S:
-                time.sleep(0.2)
-            state["over"] = True
-        return compile_(self, sig)
-
-    Dispatcher.compile = compile
 
 
 def pytest_addoption(parser):

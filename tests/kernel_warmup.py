@@ -26,19 +26,17 @@ import time
 import traceback
 from pathlib import Path
 
-from test_simulate import TINY  # (this folder is on sys.path, as for the tests)
-
-# The tiny drum of the tests, turning for a few frames only.
-TINY_DRUM = [s for s in TINY if not s.startswith(("time.fill_s", "time.spin_up_s", "time.duration_s",
-                                                  "output."))] + [
-    "time.fill_s=0.1", "time.spin_up_s=0.02", "time.duration_s=0.05", "output.snapshots=false"]
-
 
 def _drum(extra):
+    from test_simulate import TINY  # (this folder is on sys.path, as for the tests)
+    # the tiny drum of the tests, turning for a few frames only
+    tiny_drum = [s for s in TINY if not s.startswith(("time.fill_s", "time.spin_up_s", "time.duration_s",
+                                                      "output."))] + [
+        "time.fill_s=0.1", "time.spin_up_s=0.02", "time.duration_s=0.05", "output.snapshots=false"]
     from dem_core.presets import load_config
     from dem_core.simulate import simulate_drum
     with tempfile.TemporaryDirectory() as out:
-        simulate_drum(load_config("smoke", sets=TINY_DRUM + extra), out_dir=out, progress=False)
+        simulate_drum(load_config("smoke", sets=tiny_drum + extra), out_dir=out, progress=False)
 
 
 def _lab():
@@ -54,6 +52,40 @@ PARTS = {
     "drum_open": lambda: _drum(["drum.periodic=false"]),
     "lab": _lab,
 }
+
+
+def warmup_over(pid: int, done) -> bool:
+    """The warm-up wrote its marker (or its failure), or its process is gone."""
+    done = Path(done)
+    if done.exists() or done.with_name(done.name + ".failed").exists():
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as fh:      # a zombie (not reaped yet) has ended too
+            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
+def wait_before_compiling(env: str, wait_s: float) -> None:
+    """In a worker: Numba's first compile of a dem_core kernel waits until the warm-up named by
+    environment variable `env` ("PID:MARKER") has filled the cache (at most `wait_s`), then
+    finds the kernel there. Other functions compile at once."""
+    import os
+
+    from numba.core.dispatcher import Dispatcher
+    pid, done = os.environ[env].split(":", 1)
+    compile_ = Dispatcher.compile
+    state = {"over": False}
+
+    def compile(self, sig):
+        if not state["over"] and getattr(self.py_func, "__module__", "").startswith("dem_core"):
+            t0 = time.monotonic()
+            while not warmup_over(int(pid), done) and time.monotonic() - t0 < wait_s:
+                time.sleep(0.2)
+            state["over"] = True
+        return compile_(self, sig)
+
+    Dispatcher.compile = compile
 
 
 def main(argv) -> int:

@@ -50,7 +50,7 @@ def test_workers_wait_for_a_warmup_until_its_marker_or_its_end(tmp_path):
     """conftest's test of whether the warm-up the workers wait for is over."""
     import os
 
-    from conftest import _warmup_over
+    from kernel_warmup import warmup_over as _warmup_over
     done = tmp_path / "tests-warm-z"
     assert not _warmup_over(os.getpid(), done)           # running (this process), no marker yet
     done.with_name(done.name + ".failed").write_text("x")
@@ -68,7 +68,7 @@ def test_workers_wait_for_a_warmup_until_its_marker_or_its_end(tmp_path):
 
 
 def test_a_workers_first_kernel_compile_waits_for_the_warmup(tmp_path):
-    """In a worker of a cold run (conftest._wait_before_compiling), the first call of a dem_core
+    """In a worker of a cold run (kernel_warmup.wait_before_compiling), the first call of a dem_core
     kernel waits until the warm-up's marker appears; a function of another module does not."""
     code = f"""
 import os, sys, threading, time
@@ -76,8 +76,8 @@ sys.path.insert(0, {str(Path(__file__).parent)!r})
 import numpy as np, numba
 marker = {str(tmp_path / "tests-warm-w")!r}
 os.environ["SEEDCAL_TESTS_WARMUP"] = f"{{os.getpid()}}:{{marker}}"
-import conftest
-conftest._wait_before_compiling()
+import kernel_warmup
+kernel_warmup.wait_before_compiling("SEEDCAL_TESTS_WARMUP", 600)
 numba.njit(lambda x: x + 1)(1)     # not a dem_core kernel: compiles with no marker ever written
 from dem_core.angle import _rasterise_disks
 threading.Timer(1.5, lambda: open(marker, "w").write("1 s")).start()
