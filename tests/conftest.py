@@ -44,16 +44,16 @@ SLOW_TESTS = {
 # (pytest_configure); one that is missing here still waits for the kernels where it needs them.
 KERNEL_TESTS = (
     "tests/test_adaptive_campaign.py", "tests/test_angle.py", "tests/test_angle_series.py",
-    "tests/test_bench_engine.py", "tests/test_cli_angle.py", "tests/test_cli_measure.py", "tests/test_dumps.py",
-    "tests/test_mass_properties.py", "tests/test_measure.py", "tests/test_render.py",
-    "tests/test_calibrate.py", "tests/test_campaign.py", "tests/test_chung_ooi.py", "tests/test_cli_lab.py",
-    "tests/test_cli_simulate.py", "tests/test_contact_", "tests/test_drum.py", "tests/test_engine.py",
-    "tests/test_export.py", "tests/test_faults.py", "tests/test_fill_waves.py", "tests/test_filling.py",
-    "tests/test_gp.py", "tests/test_kernel_", "tests/test_lab.py", "tests/test_multifidelity_campaign.py",
-    "tests/test_neighbours.py", "tests/test_notebooks.py", "tests/test_periodic.py",
-    "tests/test_preset_offsets.py", "tests/test_presets.py", "tests/test_rigid_body.py",
-    "tests/test_shapes.py", "tests/test_simulate.py", "tests/test_slip.py", "tests/test_wall_rolling.py",
-    "tests/test_walls.py",
+    "tests/test_bench_engine.py", "tests/test_calibrate.py", "tests/test_campaign.py",
+    "tests/test_chung_ooi.py", "tests/test_cli_angle.py", "tests/test_cli_lab.py",
+    "tests/test_cli_measure.py", "tests/test_cli_simulate.py", "tests/test_contact_",
+    "tests/test_drum.py", "tests/test_dumps.py", "tests/test_engine.py", "tests/test_export.py",
+    "tests/test_faults.py", "tests/test_fill_waves.py", "tests/test_filling.py", "tests/test_gp.py",
+    "tests/test_kernel_", "tests/test_lab.py", "tests/test_mass_properties.py", "tests/test_measure.py",
+    "tests/test_multifidelity_campaign.py", "tests/test_neighbours.py", "tests/test_notebooks.py",
+    "tests/test_optional_parts.py", "tests/test_periodic.py", "tests/test_preset_offsets.py",
+    "tests/test_presets.py", "tests/test_render.py", "tests/test_rigid_body.py", "tests/test_shapes.py",
+    "tests/test_simulate.py", "tests/test_slip.py", "tests/test_wall_rolling.py", "tests/test_walls.py",
 )
 _WARMUP_ENV = "SEEDCAL_TESTS_WARMUP"     # "PID:MARKER" of the warm-up the workers wait for
 _WARMUP_WAIT_S = 1800                    # a warm-up gone quiet this long is given up on
