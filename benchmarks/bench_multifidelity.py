@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import norm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(1, str(Path(__file__).resolve().parents[1]))
@@ -62,7 +63,7 @@ from doe.multifidelity_campaign import run_multifidelity_campaign  # noqa: E402
 from seedcal import __version__  # noqa: E402
 from seedcal.jsonio import dumps  # noqa: E402
 
-Z95 = 1.959963984540054
+Z95 = float(norm.ppf(0.975))   # two-sided 95 % normal quantile
 
 
 class Case:

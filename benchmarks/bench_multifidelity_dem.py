@@ -21,7 +21,9 @@ quadratic inverted at G = 0.01 to the target; the multi-fidelity one is the sequ
 one high packing, so a run is taken from the pool instead of simulated): 2 d + 2 low runs at a
 maximin subset of the 17 points, 3 high runs among them, then one run at a time by
 `choose_next_run`'s information about the target contour (at G = 0.01) per unit cost, at most 5
-high runs, within a quarter of the plain design's cost; its co-kriging inverted the same way.
+high runs, within a quarter of the plain design's cost; its co-kriging inverted the same way. Two
+targets: the study's 38.6 deg (`--target`), and ``mid-box``, the plain quadratic's own value at
+the middle of the E-F box, a target both designs can reach whatever their offset from the study.
 Cost is sphere-steps (spheres x steps, from each result.json), which the machine's load does not
 change. Scores: ``vs_plain_max_deg``, the largest |f_plain - target| on the multi-fidelity
 curve; ``plain_inside_band``, the share of the plain curve where the co-kriging's 95 % interval
@@ -38,10 +40,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import norm
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+Z95 = float(norm.ppf(0.975))   # two-sided 95 % normal quantile
 
 
 def _factors():
@@ -86,8 +90,6 @@ def rmse(frame: pd.DataFrame, method: str) -> float | None:
     return float(np.sqrt(np.mean(d * d)))
 
 
-Z95 = 1.959963984540054
-
 
 def _fixed() -> dict:
     """G at the inversion: the study's seed-seed rolling friction (data/calibrated_parameters.toml)."""
@@ -123,7 +125,7 @@ def pool_calibration(low: pd.DataFrame, high: pd.DataFrame, column: str, target:
     from analysis.stats.cokriging import fit_multifidelity
     from analysis.stats.inversion import invert
     from analysis.stats.rsm import fit_response_surface
-    from doe.multifidelity_campaign import _maximin_subset, choose_next_run
+    from doe.multifidelity_campaign import choose_next_run, maximin_subset
     from scipy.stats import qmc
     factors = _factors()
     cols = ["E", "F", "G"]
@@ -144,8 +146,8 @@ def pool_calibration(low: pd.DataFrame, high: pd.DataFrame, column: str, target:
     # the contour's candidates: a Sobol set over E, F at G = 0.01 (coded -1), as the live design
     cand = np.column_stack([qmc.Sobol(2, scramble=True, seed=seed).random_base2(8) * 2 - 1,
                             np.full(256, factors[2].to_coded(fixed["G"]))])
-    taken = {"low": list(_maximin_subset(Z, 2 * len(cols) + 2))}
-    taken["high"] = [taken["low"][i] for i in _maximin_subset(Z[taken["low"]], 3)]
+    taken = {"low": list(maximin_subset(Z, 2 * len(cols) + 2))}
+    taken["high"] = [taken["low"][i] for i in maximin_subset(Z[taken["low"]], 3)]
 
     def frame():
         return pd.concat([low.loc[taken["low"], cols + [column]].assign(fidelity="low"),

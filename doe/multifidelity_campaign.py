@@ -61,7 +61,7 @@ from seedcal.results import SummaryMixin
 from doe.adaptive_campaign import open_campaign_grow
 
 __all__ = ["run_multifidelity_campaign", "choose_next_run", "FidelityEvaluator", "MultiFidelityDesign",
-           "FIDELITY_COLUMN", "multifidelity_state"]
+           "FIDELITY_COLUMN", "multifidelity_state", "maximin_subset"]
 
 FIDELITY_COLUMN = "fidelity"
 LEVELS = ("low", "high")
@@ -210,8 +210,9 @@ def _costs(costs, evaluators) -> dict:
     return out
 
 
-def _maximin_subset(Z: np.ndarray, k: int) -> list[int]:
-    """k rows of Z spread out: the one nearest the centre, then each farthest from those chosen."""
+def maximin_subset(Z: np.ndarray, k: int) -> list[int]:
+    """k rows of Z (coded points, one per row) spread out: the one nearest the centre, then each
+    farthest from those chosen (the sequential design's start, and a replay's)."""
     chosen = [int(np.argmin(np.sum(Z ** 2, axis=1)))]
     while len(chosen) < min(k, len(Z)):
         d = np.min(np.sum((Z[:, None, :] - Z[None, chosen, :]) ** 2, axis=2), axis=1)
@@ -359,7 +360,7 @@ def run_multifidelity_campaign(directory: str | os.PathLike, factors: Sequence[F
         frame = recorded_design_runs(directory, "multifidelity", "multi-fidelity", settings, columns)
         if frame is None:
             Z0 = 2.0 * qmc.LatinHypercube(d, seed=seed).random(int(n_low_initial)) - 1.0
-            hi_idx = _maximin_subset(Z0, int(n_high_initial))
+            hi_idx = maximin_subset(Z0, int(n_high_initial))
             frame = pd.DataFrame.from_records(
                 rows_for(Z0, ["low"] * len(Z0), 0, "initial", 1)
                 + rows_for(Z0[hi_idx], ["high"] * len(hi_idx), 0, "initial", len(Z0) + 1), columns=columns)
