@@ -1,0 +1,104 @@
+"""Benchmark (not a test): where a cold Numba compile of seedcal's kernels spends its CPU.
+
+Runs the tiny periodic and closed drums of the default tier's kernel warm-up
+(`tests/kernel_warmup.py`) in a fresh process with an empty kernel cache, once with
+``engine.threads=1`` (the serial twins, `dem_core.kernel_twins`: what the default tier, the
+virtual lab and any bed under `dem_core.config.PARALLEL_MIN_SPHERES` spheres run) and once with
+``engine.threads=2`` (the parallel kernels), and times every `Dispatcher.compile` in CPU seconds
+(`time.process_time`, so a loaded machine lengthens the wall time but hardly the figures). A
+kernel's time includes the kernels it calls that compile inside it (callees are compiled on
+first call, while the caller is typed), so each line names the depth it was compiled at (0:
+called from Python).
+
+    .venv/bin/python benchmarks/bench_compile.py [--top 15] [--json OUT]
+
+Each mode runs in a subprocess of its own, so the cache and Numba's state start cold.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine_info import describe  # noqa: E402
+
+
+def _child(threads: int) -> dict:
+    """In the fresh process: the warm-up's drums on `threads` engine threads, each compile timed."""
+    from numba.core.dispatcher import Dispatcher
+    original = Dispatcher.compile
+    depth = [0]
+    compiles = []
+
+    def timed(self, sig):
+        depth[0] += 1
+        t = time.process_time()
+        try:
+            return original(self, sig)
+        finally:
+            depth[0] -= 1
+            compiles.append({"kernel": f"{self.py_func.__module__}.{self.py_func.__qualname__}",
+                             "depth": depth[0], "cpu_s": time.process_time() - t})
+    Dispatcher.compile = timed
+    sys.path.insert(0, str(ROOT / "tests"))
+    import kernel_warmup
+    parts = {}
+    for name, extra in (("drum_periodic", []), ("drum_open", ["drum.periodic=false"])):
+        t_cpu, t_wall = time.process_time(), time.perf_counter()
+        kernel_warmup._drum(extra + [f"engine.threads={threads}"])
+        parts[name] = {"cpu_s": time.process_time() - t_cpu, "wall_s": time.perf_counter() - t_wall}
+    return {"threads": threads, "parts": parts, "compiles": compiles,
+            "top_level_cpu_s": sum(c["cpu_s"] for c in compiles if c["depth"] == 0)}
+
+
+def run(threads: int) -> dict:
+    """One mode in a subprocess with an empty NUMBA_CACHE_DIR; its JSON report."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(max(2, threads)),
+                   PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+        out = subprocess.run([sys.executable, __file__, "--child", str(threads)],
+                             env=env, cwd=ROOT, capture_output=True, text=True, check=False)
+        if out.returncode != 0:
+            raise SystemExit(f"bench_compile: the {threads}-thread run failed:\n{out.stderr}")
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def table(report: dict, top: int) -> str:
+    lines = [f"{'CPU [s]':>8}  depth  kernel"]
+    for c in sorted(report["compiles"], key=lambda c: -c["cpu_s"])[:top]:
+        lines.append(f"{c['cpu_s']:8.1f}  {c['depth']:5d}  {c['kernel']}")
+    parts = ", ".join(f"{k} {v['cpu_s']:.1f} s CPU" for k, v in report["parts"].items())
+    lines.append(f"{len(report['compiles'])} compiles; top-level kernels {report['top_level_cpu_s']:.1f} s CPU "
+                 f"in all; the warm-up's parts: {parts}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--top", type=int, default=15, help="kernels listed per mode")
+    ap.add_argument("--json", help="write both modes' reports here")
+    ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child is not None:
+        print(json.dumps(_child(args.child)))
+        return 0
+    print("command: " + " ".join([Path(sys.executable).name, *sys.argv]))
+    print("machine: " + describe())
+    reports = {"serial twins (engine.threads=1)": run(1), "parallel kernels (engine.threads=2)": run(2)}
+    for mode, rep in reports.items():
+        print(f"\n{mode}")
+        print(table(rep, args.top))
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": describe(), "reports": reports}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
