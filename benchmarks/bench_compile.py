@@ -1,16 +1,18 @@
 """Benchmark (not a test): where a cold Numba compile of seedcal's kernels spends its CPU.
 
-Runs the tiny periodic and closed drums of the default tier's kernel warm-up
-(`tests/kernel_warmup.py`) in a fresh process with an empty kernel cache, once with
-``engine.threads=1`` (the serial twins, `dem_core.kernel_twins`: what the default tier, the
-virtual lab and any bed under `dem_core.config.PARALLEL_MIN_SPHERES` spheres run) and once with
-``engine.threads=2`` (the parallel kernels), and times every `Dispatcher.compile` in CPU seconds
-(`time.process_time`, so a loaded machine lengthens the wall time but hardly the figures). A
-kernel's time includes the kernels it calls that compile inside it (callees are compiled on
-first call, while the caller is typed), so each line names the depth it was compiled at (0:
-called from Python).
+Runs the default tier's kernel warm-up (`tests/kernel_warmup.py`'s parts: the tiny periodic and
+closed drums, then the virtual lab's drop, collide and incline) in a fresh process with an
+empty kernel cache, and times every `Dispatcher.compile` in CPU seconds (`time.process_time`,
+so a loaded machine lengthens the wall time but hardly the figures). A kernel's time includes
+the kernels it calls that compile inside it (callees are compiled on first call, while the
+caller is typed), so each line names the depth it was compiled at (0: called from Python).
 
-    .venv/bin/python benchmarks/bench_compile.py [--top 15] [--json OUT]
+``--serial`` also compiles the parallel kernels (``dem_core.config.PARALLEL_JIT``) without
+``parallel=True``, to show what Numba's parallel transform (each prange body is typed and
+lowered again as a gufunc) costs on its own; the engine never runs that way (serial builds ran
+0.59-0.72 x as fast on one thread: docs/performance.md).
+
+    .venv/bin/python benchmarks/bench_compile.py [--serial] [--top 15] [--json OUT]
 
 Each mode runs in a subprocess of its own, so the cache and Numba's state start cold.
 """
@@ -30,8 +32,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine_info import describe  # noqa: E402
 
 
-def _child(threads: int) -> dict:
-    """In the fresh process: the warm-up's drums on `threads` engine threads, each compile timed."""
+def _child(serial: bool) -> dict:
+    """In the fresh process: compile through the warm-up's parts and time each compile."""
+    import numba
+    if serial:   # before dem_core is imported: its modules take `jit` from numba at import
+        plain = numba.jit
+
+        def jit(*args, **kwargs):
+            kwargs.pop("parallel", None)
+            return plain(*args, **kwargs)
+        numba.jit = jit
     from numba.core.dispatcher import Dispatcher
     original = Dispatcher.compile
     depth = [0]
@@ -50,23 +60,23 @@ def _child(threads: int) -> dict:
     sys.path.insert(0, str(ROOT / "tests"))
     import kernel_warmup
     parts = {}
-    for name, extra in (("drum_periodic", []), ("drum_open", ["drum.periodic=false"])):
+    for name, part in kernel_warmup.PARTS.items():
         t_cpu, t_wall = time.process_time(), time.perf_counter()
-        kernel_warmup._drum(extra + [f"engine.threads={threads}"])
+        part()
         parts[name] = {"cpu_s": time.process_time() - t_cpu, "wall_s": time.perf_counter() - t_wall}
-    return {"threads": threads, "parts": parts, "compiles": compiles,
+    return {"serial": serial, "parts": parts, "compiles": compiles,
             "top_level_cpu_s": sum(c["cpu_s"] for c in compiles if c["depth"] == 0)}
 
 
-def run(threads: int) -> dict:
+def run(serial: bool) -> dict:
     """One mode in a subprocess with an empty NUMBA_CACHE_DIR; its JSON report."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(max(2, threads)),
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1",
                    PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-        out = subprocess.run([sys.executable, __file__, "--child", str(threads)],
+        out = subprocess.run([sys.executable, __file__, "--child"] + (["--serial"] if serial else []),
                              env=env, cwd=ROOT, capture_output=True, text=True, check=False)
         if out.returncode != 0:
-            raise SystemExit(f"bench_compile: the {threads}-thread run failed:\n{out.stderr}")
+            raise SystemExit(f"bench_compile: the {'serial' if serial else 'parallel'} run failed:\n{out.stderr}")
         return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -82,18 +92,22 @@ def table(report: dict, top: int) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--serial", action="store_true", help="also compile the parallel kernels without parallel=True")
     ap.add_argument("--top", type=int, default=15, help="kernels listed per mode")
     ap.add_argument("--json", help="write both modes' reports here")
-    ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if args.child is not None:
-        print(json.dumps(_child(args.child)))
+    if args.child:
+        print(json.dumps(_child(args.serial)))
         return 0
     print("command: " + " ".join([Path(sys.executable).name, *sys.argv]))
     print("machine: " + describe())
-    reports = {"serial twins (engine.threads=1)": run(1), "parallel kernels (engine.threads=2)": run(2)}
+    reports = {"parallel": run(False)}
+    if args.serial:
+        reports["serial"] = run(True)
     for mode, rep in reports.items():
-        print(f"\n{mode}")
+        print(f"\n{mode} kernels (as the engine runs them)" if mode == "parallel" else
+              "\nserial: the same kernels without parallel=True (not how the engine runs)")
         print(table(rep, args.top))
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": describe(), "reports": reports}, indent=1))

@@ -109,8 +109,7 @@ MIN_NORMAL_LENGTH = 1e-14  # [m]
 # Safety fraction applied to min(Rayleigh time, Hertz contact time / 10) for the default step.
 TIME_STEP_SAFETY = 0.2
 
-# Below this many spheres the engine runs on one thread by default (the kernels' serial twins,
-# `dem_core.kernel_twins`): each
+# Below this many spheres the engine runs its parallel kernels on one thread by default: each
 # parallel region costs a thread wake-up (measured ~5 us/step serial against 25-200 us/step
 # with 2 threads for one sphere on a loaded 2-core machine), which only pays off for large N.
 PARALLEL_MIN_SPHERES = 4096

@@ -96,7 +96,6 @@ from dem_core.forces import (CROSS_COLUMNS, WALL_ROLLING, _forces, body_arrays, 
                              sphere_arrays, tables_of, wall_state)
 from dem_core.kernel_args import BodySums, PairList
 from dem_core.rigid_body import _wrap_bodies
-from dem_core.kernel_twins import for_threads
 from dem_core.step import _advance
 from dem_core.state import State
 from dem_core.timestep import check_time_step, recommend_time_step
@@ -156,8 +155,7 @@ class EngineConfig:
             see the module docstring). Must exceed 2 (2 r_max + skin).
         period_origin_m (float): lower end of the period along z [m].
         threads (int | None): Numba threads for the run; None: one thread below
-            `dem_core.config.PARALLEL_MIN_SPHERES` spheres, else Numba's default. On one thread
-            the engine calls the kernels' serial twins (`dem_core.kernel_twins`). Results are
+            `dem_core.config.PARALLEL_MIN_SPHERES` spheres, else Numba's default. Results are
             bitwise identical for any thread count (each body sums its contacts in pair order).
     """
 
@@ -301,8 +299,8 @@ class Engine:
         self._wall_tol = WALL_LIST_TOLERANCE * self.skin_m
         self._limit_mode = TANGENTIAL_LIMITS[self.config.tangential_limit]
         self._rolling = ROLLING_MODELS[self.config.rolling_model]
-        with self._threads():   # the kernels of the thread count that runs (`dem_core.kernel_twins`)
-            self._rebuild()
+        self._rebuild()
+        with self._threads():
             self._compute_forces()
         self._check(initial=True)
 
@@ -384,8 +382,7 @@ class Engine:
         self.pairs = np.ascontiguousarray(np.stack([lo[keys], hi[keys]], axis=1), dtype=np.int32)
         self.pair_history = np.ascontiguousarray(
             np.where(swapped[:, None], -self.pair_history, self.pair_history)[keys])
-        with self._threads():
-            self._rebuild()
+        self._rebuild()
 
     # ---- neighbour list
     def _rebuild(self):
@@ -459,7 +456,7 @@ class Engine:
     def _compute_forces(self, kick_h=0.0):
         """Forces at the current positions; then a kick by kick_h when it is > 0."""
         g = self.gravity
-        for_threads(_forces)(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod, *self._args(), 0.0, 0.0, 0.0)
+        _forces(self.dt_s, kick_h, g[0], g[1], g[2], self._kperiod, *self._args(), 0.0, 0.0, 0.0)
 
     # ---- checks
     def _check(self, initial=False):
@@ -564,7 +561,7 @@ class Engine:
             for every, _ in obs:
                 limit = min(limit, every - self.step % every)
             g = self.gravity
-            n, midway = for_threads(_advance)(limit, self.dt_s, g[0], g[1],
+            n, midway = _advance(limit, self.dt_s, g[0], g[1],
                                  g[2], half_skin, self._moving_walls, self._kperiod,
                                  self.period_origin, *self._args())
             if midway:

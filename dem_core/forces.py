@@ -64,7 +64,6 @@ from numba import jit, prange
 
 from dem_core import neighbours
 from dem_core.config import JIT, MIN_NORMAL_LENGTH, PARALLEL_JIT
-from dem_core.kernel_twins import for_threads, serial_twin
 from dem_core.contact.hertz_mindlin import LIMIT_COULOMB_CAPPED, hertz_mindlin
 from dem_core.contact.rolling import (ROLLING_CDT, ROLLING_EDEM_RVD, cdt_torque,
                                       edem_rvd_torque, edem_standard_torque)
@@ -483,7 +482,7 @@ def compute_forces(state, pairs, pair_history, walls, wall_history, interactions
     pair_const = pair_constants(pairs, state.sphere_body, state.sphere_radius, state.body_mass)
     cross_out = np.zeros((pair_index.cross.shape[0], CROSS_COLUMNS))
     g = np.asarray(gravity, dtype=float)
-    for_threads(_forces)(float(dt), 0.0, g[0], g[1], g[2], neighbours.kernel_period(period),
+    _forces(float(dt), 0.0, g[0], g[1], g[2], neighbours.kernel_period(period),
             body_arrays(state), sphere_arrays(state, state.sphere_pos),
             PairList(pairs=pairs, hist=pair_history, overlap=pair_overlap, const=pair_const),
             owner_arrays(pair_index, cross_out),
@@ -524,7 +523,3 @@ def wall_state(walls, history, near, wall_rolling="own") -> WallState:
 def tables_of(interactions) -> Tables:
     return Tables(e_eff=interactions.E_eff, g_eff=interactions.G_eff, beta=interactions.beta,
                   mu_s=interactions.static_friction, mu_r=interactions.rolling_friction)
-
-
-# serial twins (`dem_core.kernel_twins`): what a run on one thread calls
-serial_twin(_forces)

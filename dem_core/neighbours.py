@@ -101,7 +101,6 @@ import numpy as np
 from numba import jit, prange
 
 from dem_core.config import JIT, PARALLEL_JIT
-from dem_core.kernel_twins import for_threads, serial_twin
 from dem_core.rigid_body import _min_image, quat_rotate_inv
 from dem_core.state import State
 from seedcal.errors import InputError
@@ -735,12 +734,12 @@ def build_neighbour_list(state: State, skin: float, method: str = "bodies",
     nb = state.n_bodies
     if method == "bodies":
         box = _body_boxes(state.body_first, state.sphere_local, state.sphere_radius)
-        pairs, sphere_first, n_body_pairs = for_threads(_build_pairs)(
+        pairs, sphere_first, n_body_pairs = _build_pairs(
             state.body_pos, state.body_bound, state.body_quat, box, state.body_first,
             state.sphere_pos, state.sphere_radius, skin, max(1, MAX_CELLS_PER_BODY * nb),
             kernel_period(period))
     else:
-        pairs, sphere_first = for_threads(_build_pairs_spheres)(
+        pairs, sphere_first = _build_pairs_spheres(
             state.sphere_pos, state.sphere_radius, state.sphere_body, skin,
             max(1, MAX_CELLS_PER_BODY * state.n_spheres), kernel_period(period))
         n_body_pairs = -1  # no body stage
@@ -770,7 +769,7 @@ def remap_history(old_pairs, old_history, new_pairs) -> np.ndarray:
         raise InputError(f"old_history: shape {old_history.shape}, expected "
                          f"({old_pairs.shape[0]}, k)")
     new_history = np.empty((new_pairs.shape[0], old_history.shape[1]))
-    for_threads(_remap_history)(old_pairs, old_history, new_pairs, new_history)
+    _remap_history(old_pairs, old_history, new_pairs, new_history)
     return new_history
 
 
@@ -810,9 +809,3 @@ def space_order(state, cell=None) -> np.ndarray:
     c = np.floor((pos - pos.min(axis=0)) / edge).astype(np.int64)
     return np.lexsort((c[:, 0], c[:, 1], c[:, 2]))
 
-
-# serial twins (`dem_core.kernel_twins`): what a run on one thread calls
-serial_twin(_body_neighbours)
-serial_twin(_build_pairs, _body_neighbours=_body_neighbours.serial)
-serial_twin(_build_pairs_spheres)
-serial_twin(_remap_history)

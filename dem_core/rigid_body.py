@@ -52,9 +52,9 @@ Kernels (njit, callable from other njit code; arrays as in `dem_core.state`):
   wrap of a body in one parallel loop (`dem_core.step._kick_drift_place`) with the same
   arithmetic, bit for bit, as the separate kernels.
 - ``_kick_serial``, ``_drift_serial``, ``_sphere_positions_serial``: the same kernels compiled
-  without ``parallel`` (`dem_core.kernel_twins`; same arguments, same results bit for bit):
-  what a run on one thread calls, and loops of many steps over few bodies (a parallel launch
-  per step costs microseconds, and milliseconds when the machine is oversubscribed).
+  without ``parallel`` (same arguments, same results bit for bit), for loops of many steps
+  over few bodies: a parallel launch per step costs microseconds, and milliseconds when the
+  machine is oversubscribed.
 
 Public wrappers `sphere_positions`, `kick`, `drift`, `wrap_bodies`, `kinetic_energy`, `angular_momentum`
 take a `dem_core.state.State`, validate, and call the kernels.
@@ -65,7 +65,6 @@ import numpy as np
 from numba import jit, prange
 
 from dem_core.config import JIT, PARALLEL_JIT
-from dem_core.kernel_twins import for_threads, serial_twin
 from dem_core.state import State
 from seedcal.errors import InputError
 
@@ -336,15 +335,18 @@ def _angular_momentum(body_pos, body_vel, body_angvel, body_quat, body_mass, bod
     return out
 
 
-# Serial twins compiled from the same source (prange runs as range, `dem_core.kernel_twins`):
-# what a run on one thread calls, and the loops over many steps of a few bodies, where launching
-# a parallel region per step costs more than the work (and, on an oversubscribed machine, can
-# cost milliseconds per launch: measured 6.4 ms per step for one body at 2 threads under load,
-# 4 us at 1 thread). Each twin has a name of its own, so its cache files are its own: Numba's
-# on-disk cache keys a function by its source location and signature, not by its flags.
-_sphere_positions_serial = serial_twin(_sphere_positions).serial
-_kick_serial = serial_twin(_kick).serial
-_drift_serial = serial_twin(_drift).serial
+# Serial twins compiled from the same source (prange runs as range): for loops over many
+# steps of a few bodies, where launching a parallel region per step costs more than the work
+# (and, on an oversubscribed machine, can cost milliseconds per launch: measured 6.4 ms per
+# step for one body at 2 threads under load, 4 us at 1 thread).
+# Not cached: Numba's on-disk cache keys a function by its source location and signature, not
+# by its flags, so a cached twin of a parallel kernel can load the parallel machine code (seen
+# in a clean clone: the serial free-flight loop ran parallel regions and took minutes).
+# (getattr: under NUMBA_DISABLE_JIT=1 the kernels are plain functions without .py_func)
+_SERIAL_JIT = dict(JIT, cache=False)
+_sphere_positions_serial = jit(**_SERIAL_JIT)(getattr(_sphere_positions, "py_func", _sphere_positions))
+_kick_serial = jit(**_SERIAL_JIT)(getattr(_kick, "py_func", _kick))
+_drift_serial = jit(**_SERIAL_JIT)(getattr(_drift, "py_func", _drift))
 
 
 @jit(**JIT)
@@ -369,8 +371,8 @@ def _check_dt(name, dt):
 def sphere_positions(state: State) -> np.ndarray:
     """Recompute ``state.sphere_pos`` in place from the bodies; returns it [m]."""
     _check_state(state)
-    for_threads(_sphere_positions)(state.body_pos, state.body_quat, state.body_first, state.sphere_local,
-                                   state.sphere_pos)
+    _sphere_positions(state.body_pos, state.body_quat, state.body_first, state.sphere_local,
+                      state.sphere_pos)
     return state.sphere_pos
 
 
@@ -389,7 +391,7 @@ def kick(state: State, h: float, force, torque) -> None:
     _check_state(state)
     h = _check_dt("h", h)
     nb = state.n_bodies
-    for_threads(_kick)(h, state.body_vel, state.body_angvel, state.body_quat, state.body_mass,
+    _kick(h, state.body_vel, state.body_angvel, state.body_quat, state.body_mass,
           state.body_inertia, _vec_array("force", force, nb), _vec_array("torque", torque, nb))
 
 
@@ -397,7 +399,7 @@ def drift(state: State, dt: float) -> None:
     """Position/orientation step over dt [s] (free rotor, NO_SQUISH); updates sphere_pos too."""
     _check_state(state)
     dt = _check_dt("dt", dt)
-    for_threads(_drift)(dt, state.body_pos, state.body_vel, state.body_quat, state.body_angvel,
+    _drift(dt, state.body_pos, state.body_vel, state.body_quat, state.body_angvel,
            state.body_inertia)
     sphere_positions(state)
 
@@ -442,4 +444,3 @@ def angular_momentum(state: State) -> np.ndarray:
     _check_state(state)
     return _angular_momentum(state.body_pos, state.body_vel, state.body_angvel,
                              state.body_quat, state.body_mass, state.body_inertia)
-

@@ -16,7 +16,6 @@ from numba import jit, prange
 
 from dem_core import walls as W
 from dem_core.config import JIT, PARALLEL_JIT
-from dem_core.kernel_twins import serial_twin
 from dem_core.forces import _forces
 from dem_core.rigid_body import _move_body
 
@@ -80,8 +79,3 @@ def _advance(n_steps, dt, gx, gy, gz, half_skin, moving_walls, period, z0, bodie
         if far > 0:
             return step + 1, True
     return n_steps, False
-
-
-# serial twins (`dem_core.kernel_twins`): what a run on one thread calls
-serial_twin(_kick_drift_place)
-serial_twin(_advance, _forces=_forces.serial, _kick_drift_place=_kick_drift_place.serial)

@@ -36,18 +36,6 @@ SLOW_TESTS = {
     "tests/test_export.py::test_yade_script_runs": "a Yade run of the exported script",
     "tests/test_lab.py::test_seed_drop_agrees_with_liggghts": "a LIGGGHTS run",
     "tests/test_cli_simulate.py::test_sigterm_stops": "a drum simulation stopped by SIGTERM and resumed",
-    # the default tier runs Numba on one thread (pytest_configure), so its kernels are the serial
-    # twins (dem_core.kernel_twins); these compare them with the parallel kernels on two threads,
-    # whose compile (about 130 s of CPU on a cold cache) the default tier leaves out
-    "tests/test_engine.py::test_results_identical_for_thread_counts": "the parallel kernels on two threads",
-    "tests/test_rigid_body.py::test_integrator_bitwise_identical_across_thread_counts": "the parallel kernels "
-                                                                                       "on two threads",
-    "tests/test_neighbours.py::test_output_is_bitwise_identical_across_runs_and_thread_counts": "the parallel "
-                                                                                                "kernels on two threads",
-    "tests/test_neighbours.py::test_periodic_lists_are_the_same_on_two_threads": "the parallel kernels on two threads",
-    "tests/test_mass_properties.py::test_bitwise_identical_across_thread_counts": "a parallel kernel on two threads",
-    "tests/test_contact_hertz_mindlin.py::test_callable_inside_prange_and_thread_count_independent": "a parallel "
-                                                                                                   "loop on two threads",
 }
 
 
@@ -76,15 +64,7 @@ def pytest_configure(config):
     compiles the kernels once (tests/kernel_warmup.py says why), in a process of its own while
     the workers start on the tests that need no kernel; a worker's first compile of a dem_core
     kernel waits for it (`kernel_warmup.wait_before_compiling`). A warm cache costs nothing more
-    than the check, and a run of chosen tests compiles only what they use.
-
-    The default tier runs Numba on one thread (``NUMBA_NUM_THREADS=1``, inherited by the workers,
-    the warm-up and every `seedcal` process a test starts, unless set already): its beds are
-    small, two workers already fill two cores, and one thread runs the kernels' serial twins
-    (`dem_core.kernel_twins`), so the parallel kernels' compile is left to the slow tier, whose
-    tests compare the two on two threads."""
-    if not config.getoption("--slow"):
-        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    than the check, and a run of chosen tests compiles only what they use."""
     if hasattr(config, "workerinput"):
         if os.environ.get(_WARMUP_ENV):
             from kernel_warmup import wait_before_compiling

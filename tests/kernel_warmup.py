@@ -6,10 +6,8 @@ Numba looks in the cache only when a signature is first called, so none of them 
 others' work. tests/conftest.py starts the parts below once in a process of their own while the
 workers run the tests that need no kernel; a worker's first compile of a dem_core kernel waits
 for this process, then loads the kernels from the cache. The parts run in one process, in
-order: they share most kernels, which parallel processes would each compile. On the default
-tier's one thread (tests/conftest.py) they compile the kernels' serial twins
-(`dem_core.kernel_twins`): a drum's take 48 s of CPU, its parallel kernels 128 s
-(benchmarks/bench_compile.py).
+order: they share most kernels (the lab's compile alone takes 104 s of CPU, the drum's 87, all
+three 105), which parallel processes would each compile.
 
     python tests/kernel_warmup.py [--done FILE] [drum_periodic] [drum_open] [lab]    # no name: all
 

@@ -90,8 +90,6 @@ def test_callable_inside_prange_and_thread_count_independent():
     # each "body" then sums its own pairs in a fixed order, so the result does not depend on
     # the number of threads
     import numba
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs two Numba threads (NUMBA_NUM_THREADS >= 2)")
     from numba import prange
 
     @numba.njit(parallel=True, cache=False)
@@ -114,7 +112,7 @@ def test_callable_inside_prange_and_thread_count_independent():
     out2 = np.empty((m, 3))
     numba.set_num_threads(1)
     per_pair(delta, nrm, vel, out1)
-    numba.set_num_threads(2)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     per_pair(delta, nrm, vel, out2)
     np.testing.assert_array_equal(out1, out2)
     serial = np.array([hertz_mindlin(delta[k], *nrm[k], *vel[k], 0.0, 0.0, 0.0, 1e-6, 2e7, 4e6,

@@ -405,9 +405,10 @@ def test_renumbering_keeps_the_bodies_their_springs_and_their_forces():
         eng.renumber(np.zeros(st.n_bodies, dtype=int))
 
 
-def _falling_heap(runs):
-    """A falling heap of 2-sphere clumps on a plate, once per (threads, skin factor, search) of
-    `runs`: each run's final positions, angular velocities, list rebuilds and contacts seen."""
+def test_results_identical_for_thread_counts_and_neighbour_skins():
+    # a falling heap of 2-sphere clumps on a plate: 1 vs 2 threads, and a small skin (many
+    # list rebuilds, histories carried by sorted keys) vs a large one must give the same bits:
+    # each body sums its touching contacts in pair order, and non-touching pairs add nothing.
     rng = np.random.default_rng(3)
     tpl, pos, r = _clump_grid(rng)
     q = rng.normal(size=(len(pos), 4))
@@ -415,10 +416,11 @@ def _falling_heap(runs):
     table = TABLE.scale_shear_modulus(value=1e6)
     finals = []
     vel = rng.normal(0, 0.5, pos.shape) + [0, 0, -0.5]
-    for threads, skin, search in runs:
+    for threads, skin, search in ((1, 0.4 * r, "bodies"), (2, 0.4 * r, "bodies"),
+                                  (1, 0.05 * r, "bodies"), (2, 1.5 * r, "spheres")):
         st = build_state(tpl, pos, quaternions=q, velocities=vel, materials=0)
         eng = Engine(st, table, [W.plane((0, 0, 0), (0, 0, 1), "304")],
-                     EngineConfig(threads=threads, skin_m=skin * r, dt_s=2e-6, neighbour_method=search))
+                     EngineConfig(threads=threads, skin_m=skin, dt_s=2e-6, neighbour_method=search))
         seen = []
         # few steps: on a loaded machine every 2-thread parallel region waits for a core
         eng.run(1000, observers=[(20, lambda e: seen.append(int(e.contacts.sum())))])
@@ -432,28 +434,11 @@ def _falling_heap(runs):
         assert eng.cross_out.shape[0] == eng.pair_owners.cross.shape[0]
         assert (eng.cross_out.shape[0] > 0) == (threads > 1)
     assert finals[0][3] > 200                 # many contacts happened, not a free fall
+    assert finals[2][2] > finals[0][2] + 5    # the small skin rebuilt the list many more times
     for other in finals[1:]:
         assert np.array_equal(finals[0][0], other[0]) and np.array_equal(finals[0][1], other[1])
-    return finals
-
-
-def test_results_identical_for_neighbour_skins_and_searches():
-    # a small skin (many list rebuilds, histories carried by sorted keys) vs a large one, and the
-    # body search vs the sphere search, must give the same bits: each body sums its touching
-    # contacts in pair order, and non-touching pairs add nothing
-    finals = _falling_heap(((1, 0.4, "bodies"), (1, 0.05, "bodies"), (1, 1.5, "spheres")))
-    assert finals[1][2] > finals[0][2] + 5    # the small skin rebuilt the list many more times
     with pytest.raises(InputError, match="neighbour_method"):
         EngineConfig(neighbour_method="cells")
-
-
-def test_results_identical_for_thread_counts():
-    # the parallel kernels on 2 threads (crossing pairs between the threads' owners) against the
-    # serial twins on 1 (dem_core.kernel_twins), with both searches: the same bits
-    import numba
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs two Numba threads (NUMBA_NUM_THREADS >= 2)")
-    _falling_heap(((1, 0.4, "bodies"), (2, 0.4, "bodies"), (2, 1.5, "spheres")))
 
 
 def test_rolling_sphere_decelerates_at_the_closed_form_rate():
@@ -513,16 +498,16 @@ def test_fused_first_half_step_matches_the_separate_kernels_bit_for_bit():
         ref = st.sphere_pos.copy()
         args = (st.body_pos, st.body_vel, st.body_quat, st.body_angvel)
         if fused:
-            far = _kick_drift_place.serial(h, dt, L, 0.0, half_skin, *args, st.body_mass,
+            far = _kick_drift_place(h, dt, L, 0.0, half_skin, *args, st.body_mass,
                                     st.body_inertia, force, torque, st.body_first,
                                     st.sphere_local, st.sphere_pos, ref)
             moved = None
         else:
-            rb._kick_serial(h, st.body_vel, st.body_angvel, st.body_quat, st.body_mass, st.body_inertia,
-                            force, torque)
-            rb._drift_serial(dt, *args, st.body_inertia)
-            rb._sphere_positions_serial(st.body_pos, st.body_quat, st.body_first, st.sphere_local,
-                                        st.sphere_pos)
+            rb._kick(h, st.body_vel, st.body_angvel, st.body_quat, st.body_mass, st.body_inertia,
+                     force, torque)
+            rb._drift(dt, *args, st.body_inertia)
+            rb._sphere_positions(st.body_pos, st.body_quat, st.body_first, st.sphere_local,
+                                 st.sphere_pos)
             moved = rb._wrap_bodies(L, 0.0, st.body_pos, st.body_first, st.sphere_pos)
             far = neighbours._needs_rebuild(st.sphere_pos, ref, half_skin, L)
         runs.append((far, moved, [a.copy() for a in (*args, st.sphere_pos)]))
