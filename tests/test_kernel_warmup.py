@@ -47,14 +47,14 @@ def test_done_marker_on_success_and_failure_file_on_error(tmp_path, monkeypatch)
 
 
 def test_workers_wait_for_a_warmup_until_its_marker_or_its_end(tmp_path):
-    """conftest's test of whether the warm-up the workers wait for is over."""
+    """kernel_warmup.warmup_over: whether the warm-up the workers wait for is over."""
     import os
 
-    from kernel_warmup import warmup_over as _warmup_over
+    from kernel_warmup import warmup_over
     done = tmp_path / "tests-warm-z"
-    assert not _warmup_over(os.getpid(), done)           # running (this process), no marker yet
+    assert not warmup_over(os.getpid(), done)           # running (this process), no marker yet
     done.with_name(done.name + ".failed").write_text("x")
-    assert _warmup_over(os.getpid(), done)               # failed: the workers compile themselves
+    assert warmup_over(os.getpid(), done)               # failed: the workers compile themselves
     child = subprocess.Popen([sys.executable, "-c", "pass"])
     t0 = time.monotonic()
     while time.monotonic() - t0 < 60:     # ended, not reaped yet: a zombie, as the controller's child is
@@ -62,9 +62,9 @@ def test_workers_wait_for_a_warmup_until_its_marker_or_its_end(tmp_path):
             if fh.read().rsplit(")", 1)[1].split()[0] == "Z":
                 break
         time.sleep(0.05)
-    assert _warmup_over(child.pid, tmp_path / "none")
+    assert warmup_over(child.pid, tmp_path / "none")
     child.wait()
-    assert _warmup_over(child.pid, tmp_path / "none")     # reaped: no such process
+    assert warmup_over(child.pid, tmp_path / "none")     # reaped: no such process
 
 
 def test_a_workers_first_kernel_compile_waits_for_the_warmup(tmp_path):
