@@ -167,9 +167,16 @@ def fit_against_table10(runs: pd.DataFrame, offset_deg: float = 0.0, column: str
     coefs = [{"term": t, "coded": float(coef[t]), "equation2": float(eq2[t]) if t in eq2 else None}
              for t in coef.index]
     f_ratio = float(coef["F"]) / float(eq2["F"])
-    return {"coefficients": coefs, "anova": rows, "fit": {k: (None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v)
-                                                           for k, v in fit.fit_statistics.items()},
+    # the model reduced as `seedcal calibrate` reduces it (and as Equation 2 reduces Table 10's)
+    from analysis.stats.reduction import backward_elimination
+    red = backward_elimination(fit, alpha_out=0.1, hierarchy=True)
+    return {"coefficients": coefs, "anova": rows, "fit": _finite(fit.fit_statistics),
+            "reduced": {"terms": [t for t in red.final_terms if t != "Intercept"], "fit": _finite(red.fit.fit_statistics)},
             "F_effect_ratio": f_ratio, "F_effect_within_30_percent": abs(f_ratio - 1) <= 0.30}
+
+
+def _finite(stats: dict) -> dict:
+    return {k: (None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v) for k, v in stats.items()}
 
 
 def markdown(frame: pd.DataFrame) -> str:
@@ -250,8 +257,10 @@ def committed_summary(root: Path) -> pd.DataFrame:
                      "F effect from pairs / Table 9's pairs (steady mean)":
                          None if f_pairs_m is None else f_pairs_m / f_pairs_t9,
                      "pred. R2": None if fit is None else fit["fit"].get("pred_r2"),
+                     "pred. R2 reduced": None if fit is None else fit["reduced"]["fit"].get("pred_r2"),
                      "F effect / Eq. 2 (steady mean)": None if fit_m is None else fit_m["F_effect_ratio"],
                      "pred. R2 (steady mean)": None if fit_m is None else fit_m["fit"].get("pred_r2"),
+                     "pred. R2 reduced (steady mean)": None if fit_m is None else fit_m["reduced"]["fit"].get("pred_r2"),
                      "centre SD": float(centre["angle_deg"].std()) if len(centre) > 1 else None,
                      "centre SD (steady mean)": float(centre["angle_mean_deg"].std()) if len(centre) > 1 else None})
     return pd.DataFrame(rows)
@@ -279,6 +288,12 @@ def beside_table10(root: Path, setup: str) -> pd.DataFrame:
              for i, a in enumerate(first["anova"]) if a["source"] not in ("Residual", "Cor Total")]
     for key in ("r2", "adj_r2", "pred_r2", "adeq_precision"):
         rows.append({"": key, "Table 10 / Equation 2": stats10.get(key), **{w: f["fit"].get(key) for w, f in fits.items()}})
+    # reduced by backward elimination (alpha out 0.1, hierarchical), as `seedcal calibrate` does
+    rows.append({"": "reduced model's terms", "Table 10 / Equation 2": " ".join(t for t in _equation2() if t != "Intercept"),
+                 **{w: " ".join(f["reduced"]["terms"]) or "(mean)" for w, f in fits.items()}})
+    for key in ("r2", "adj_r2", "pred_r2"):
+        rows.append({"": f"{key} (reduced)", "Table 10 / Equation 2": None,
+                     **{w: f["reduced"]["fit"].get(key) for w, f in fits.items()}})
     # Equation 2 is the reduced model: its struck-out terms have no coefficient
     return pd.DataFrame(rows).astype(object).where(lambda f: f.notna(), "-")
 

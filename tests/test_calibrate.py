@@ -406,9 +406,85 @@ def test_calibrate_and_the_command_line_share_one_set_of_defaults():
     parser = argparse.ArgumentParser()
     cli.register(parser.add_subparsers())
     args = parser.parse_args(["calibrate"])
-    for name in ("design", "seed", "workers", "if_unreachable", "validation_repeats", "target", "allow_slipping"):
+    for name in ("design", "seed", "workers", "if_unreachable", "validation_repeats", "target", "allow_slipping",
+                 "model", "response"):
         assert getattr(args, name) == sig[name].default, name
     assert sig["evaluator"].default is None and cli.default_evaluator_spec() == cal.DEFAULT_EVALUATOR
     ev = cal.default_evaluator()                      # what evaluator=None runs: the DEM on smoke
     assert isinstance(ev, DrumEvaluator) and ev.preset == "smoke"
     assert cal.default_workers(ev) >= 1 and cal.default_workers(study_evaluator()) == 1
+
+
+# -- the model inverted, and the response --------------------------------------------------
+@pytest.fixture(scope="module")
+def noisy_runs(tmp_path_factory):
+    """The study's surface with the SD of its centre replicates as noise (its pure error), by
+    the reduced and by the full quadratic, on the same runs (the same seed and settings; seed 2
+    is one whose noise leaves the study's own significant terms significant, as 3 and 4 do)."""
+    d = tmp_path_factory.mktemp("model")
+    ev = study_evaluator()
+    reduced = calibrate(d / "reduced", ev, report=False, seed=2)
+    full = calibrate(d / "full", ev, report=False, model="full", seed=2)
+    return reduced, full
+
+
+def test_the_reduced_quadratic_is_inverted_and_validated_against(noisy_runs):
+    from analysis.stats.reduction import backward_elimination
+    reduced, full = noisy_runs
+    assert reduced.model == "reduced" and full.model == "full" and full.fit is full.full_fit
+    # the same runs and full quadratic; the reduced one is its backward elimination
+    pd.testing.assert_frame_equal(reduced.design, full.design)
+    assert reduced.full_fit.terms == full.fit.terms and len(full.fit.terms) == 10
+    want = backward_elimination(full.fit, alpha_out=0.1, hierarchy=True).final_terms
+    assert reduced.fit.terms == want
+    # Equation 2's terms (data/equation2.toml: G, E*F and E^2 struck out), with G kept for
+    # hierarchy (Equation 2 keeps E*G, F*G and G^2 without it)
+    eq2 = sdata.load_properties("equation2")
+    assert set(want) == set(eq2["coefficients"]) | {"G"} and set(eq2["omitted_terms"]) - set(want) == {"E*F", "E^2"}
+    # the solution curve lies on the target of the reduced model, not the full one's
+    for res in (reduced, full):
+        sol = res.inversion.to_frame().iloc[0]
+        at = pd.DataFrame([{**res.fixed, **{n: float(sol[n]) for n in res.inversion.free}}])
+        assert float(res.fit.predict(at)["predicted"].iloc[0]) == pytest.approx(38.6, abs=1e-6)
+        assert res.validation_summary["predicted"] == pytest.approx(
+            float(res.fit.predict(pd.DataFrame([res.chosen]))["predicted"].iloc[0]), rel=1e-12)
+    # the summary gives both fits and says which is inverted; the dict carries both
+    text = reduced.summary()
+    assert "full quadratic): R2" in text and "reduced quadratic (inverted)): R2" in text
+    d = reduced.to_dict()
+    assert d["model"] == "reduced" and d["full_fit"]["terms"] == reduced.full_fit.terms
+    assert list(reduced.to_frame("full_anova")["source"]) != list(reduced.to_frame("anova")["source"])
+    assert "reduced quadratic" not in full.summary() and "the full quadratic is inverted" in full.summary()
+
+
+def test_a_folder_keeps_its_model_and_bad_models_are_refused(noisy_runs, tmp_path):
+    reduced, _ = noisy_runs
+    with pytest.raises(InputError, match="model"):
+        calibrate(reduced.directory, study_evaluator(), report=False, model="full")
+    with pytest.raises(InputError, match="model: 'cubic' is not one of reduced, full"):
+        calibrate(tmp_path / "x", study_evaluator(), report=False, model="cubic")
+
+
+def test_the_evaluators_default_response_is_calibrated(tmp_path):
+    """An evaluator's `default_response` is what calibrate fits unless told (the DEM's: the
+    steady mean, as the study read its EDEM runs); --response picks another."""
+    from analysis.evaluators.dem import DrumEvaluator
+    assert DrumEvaluator.default_response == "angle_mean_deg" and "angle_deg" in DrumEvaluator.responses
+    inner = study_evaluator()
+
+    class TwoResponses:
+        parameters, parameter_kinds, factors = inner.parameters, inner.parameter_kinds, inner.factors
+        spec, config = "two-responses", {"evaluator": "two-responses"}
+        responses = ("angle_deg", "angle_lower_deg")
+        default_response = "angle_lower_deg"
+
+        def __call__(self, params, seed):
+            y = inner(params, seed)["angle_deg"]
+            return {"angle_deg": y, "angle_lower_deg": y - 5.0}
+    ev = TwoResponses()
+    lower = calibrate(tmp_path / "default", ev, report=False)
+    upper = calibrate(tmp_path / "chosen", ev, report=False, response="angle_deg")
+    assert lower.response == "angle_lower_deg" and upper.response == "angle_deg"
+    assert lower.design["angle_lower_deg"].to_numpy() == pytest.approx(upper.design["angle_deg"].to_numpy() - 5.0)
+    with pytest.raises(InputError, match="--response 'nope': the evaluator returns angle_deg, angle_lower_deg"):
+        calibrate(tmp_path / "bad", ev, report=False, response="nope")

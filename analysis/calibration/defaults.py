@@ -21,6 +21,10 @@ DEFAULT_EVALUATOR_REASON = (
     "--preset reference or paper for full fidelity, --evaluator study for the study's own surface")
 IF_UNREACHABLE = ("closest", "error")
 DEFAULT_IF_UNREACHABLE = "closest"
+# the quadratic `calibrate` inverts: reduced by backward elimination (as the study inverted its
+# Equation 2, Table 10's model with the insignificant terms struck out) or the full one
+MODELS = ("reduced", "full")
+DEFAULT_MODEL = "reduced"
 
 
 def cpu_count() -> int:

@@ -18,7 +18,10 @@ The study's section 4.3, run unattended through any evaluator (`doe.campaign`):
 4. **Fit**: the full quadratic (the model Table 10 analyses), Design-Expert's ANOVA and fit
    statistics, the fit summary, backward elimination (alpha out 0.1, hierarchical),
    diagnostics, Box-Cox and canonical analysis (`analysis.stats.rsm` and friends).
-5. **Inversion** of the full quadratic to the target (default: the study's 38.6 deg at
+5. **Inversion** of the model to the target: the reduced quadratic by default (as the study
+   inverted Equation 2, Table 10's model with its insignificant terms struck out, and as
+   Design-Expert optimises the reduced model), or the full one (``model="full"``); default
+   target the study's 38.6 deg at
    10 r/min, 304, 30 %, from ``seedcal.data`` target_angle; fixed factors as the study's
    Equation 3: seed-seed rolling friction G = 0.01) with the whole solution set and the
    identifiability verdict (`analysis.stats.inversion.invert`). The best-ranked solution is the
@@ -63,7 +66,7 @@ import pandas as pd
 
 from analysis.calibration.adaptive import adaptive_options, adaptive_stages
 from analysis.calibration.defaults import (DEFAULT_EVALUATOR, DEFAULT_EVALUATOR_REASON, DEFAULT_IF_UNREACHABLE,
-                                           IF_UNREACHABLE, default_workers)
+                                           DEFAULT_MODEL, IF_UNREACHABLE, MODELS, default_workers)
 from analysis.calibration.files import CONFIG_NAME, REPORT_NAME, RESULT_NAME, STAGE_DIRS, CalibrationIncomplete
 from analysis.stats.canonical import canonical_analysis
 from analysis.stats.diagnostics import box_cox, diagnostics
@@ -200,10 +203,19 @@ class CalibrationResult(ResultFile):
     design : DataFrame
         The design's runs with their responses.
     design_name : str
-    fit, fit_summary, reduction, diagnostics, box_cox, canonical :
-        `analysis` results of the full quadratic over the design.
+    fit :
+        The model inverted and validated against: the reduced quadratic (``model="reduced"``,
+        the default, where backward elimination struck out terms), else the full one; or the
+        Gaussian process (``design="adaptive"``).
+    full_fit :
+        The full quadratic over the design (the model Table 10 analyses); None for a GP.
+    model : str
+        "reduced" or "full": which quadratic `fit` is ("gp" for a Gaussian process).
+    fit_summary, reduction, diagnostics, box_cox, canonical :
+        `analysis` results over the design (the reduction of `full_fit`; diagnostics, Box-Cox
+        and the canonical analysis of `fit`).
     inversion : InversionResult
-        The full quadratic inverted to the target.
+        `fit` inverted to the target.
     chosen : dict
         The parameters validated (free and fixed) [-].
     validation : DataFrame
@@ -234,6 +246,8 @@ class CalibrationResult(ResultFile):
     design: pd.DataFrame
     design_name: str
     fit: Any
+    full_fit: Any
+    model: str
     fit_summary: Any
     reduction: Any
     diagnostics: Any
@@ -256,18 +270,21 @@ class CalibrationResult(ResultFile):
         return self.target["response"]
 
     def to_frame(self, table: str = "validation") -> pd.DataFrame:
-        """``screening``, ``narrowing``, ``design``, ``anova``, ``coefficients``, ``solutions``,
+        """``screening``, ``narrowing``, ``design``, ``anova``, ``coefficients`` (of the model
+        inverted), ``full_anova``, ``full_coefficients`` (of the full quadratic), ``solutions``,
         ``curve``, ``validation``."""
         if table in ("screening", "narrowing", "design", "validation"):
             return getattr(self, table).copy()
         if table in ("anova", "coefficients"):
             return self.fit.to_frame(table)
+        if table in ("full_anova", "full_coefficients"):
+            return (self.full_fit or self.fit).to_frame(table.removeprefix("full_"))
         if table == "solutions":
             return self.inversion.to_frame()
         if table == "curve":
             return self.inversion.curve_frame()
         raise InputError(f"to_frame: unknown table {table!r} (screening, narrowing, design, anova, coefficients, "
-                         f"solutions, curve, validation)")
+                         f"full_anova, full_coefficients, solutions, curve, validation)")
 
     def to_dict(self) -> dict:
         return to_jsonable({
@@ -285,6 +302,8 @@ class CalibrationResult(ResultFile):
             "design_name": self.design_name,
             "design": records(self.design),
             "fit": self.fit.to_dict(),
+            "model": self.model,
+            "full_fit": self.full_fit.to_dict() if self.full_fit is not None and self.full_fit is not self.fit else None,
             "reduction": {k: v for k, v in self.reduction.to_dict().items() if k != "fit"}
             if self.reduction is not None else None,
             "canonical": self.canonical.to_dict() if self.canonical is not None else None,
@@ -324,13 +343,20 @@ class CalibrationResult(ResultFile):
             lines.append(f"Fit ({self.design_name}, {self.fit.n_runs} runs, Gaussian process): R2 at the runs "
                          f"{g('r2')}, pred. R2 (LOO) {g('pred_r2')}, LOO RMSE {g('loo_rmse')}, noise SD {g('noise_sd')}")
         else:
-            g = lambda k: "n/a" if fs.get(k) is None else f"{fs[k]:.4g}"  # noqa: E731
-            lines.append(f"Fit ({self.design_name}, {self.fit.n_runs} runs, full quadratic): R2 {g('r2')}, adj. R2 "
-                         f"{g('adj_r2')}, pred. R2 {g('pred_r2')}, adeq. precision {g('adeq_precision')}")
-            lines.append("  coded: " + self.fit.coded_equation)
+            full = self.full_fit if self.full_fit is not None else self.fit
+            for what, f_ in (("full quadratic", full), ("reduced quadratic", self.fit if self.model == "reduced" else None)):
+                if f_ is None:
+                    continue
+                st_ = f_.fit_statistics
+                g = lambda k: "n/a" if st_.get(k) is None else f"{st_[k]:.4g}"  # noqa: E731
+                inverted = " (inverted)" if f_ is self.fit else ""
+                lines.append(f"Fit ({self.design_name}, {f_.n_runs} runs, {what}{inverted}): R2 {g('r2')}, adj. R2 "
+                             f"{g('adj_r2')}, pred. R2 {g('pred_r2')}, adeq. precision {g('adeq_precision')}")
+                lines.append("  coded: " + f_.coded_equation)
         if self.reduction is not None:
             lines.append("  reduced (backward, alpha out 0.1, hierarchical): "
-                         + (" + ".join(self.reduction.final_terms[1:]) or "the mean only (no term has p < 0.1)"))
+                         + (" + ".join(self.reduction.final_terms[1:]) or "the mean only (no term has p < 0.1)")
+                         + ("" if self.model == "reduced" else "; the full quadratic is inverted"))
         inv = self.inversion
         lines.append(f"Inversion: {inv.message}")
         lines.append(f"  identifiability: {inv.identifiability}")
@@ -416,7 +442,7 @@ def default_evaluator():
 def calibrate(directory: str | os.PathLike, evaluator: Callable | None = None, *,
               parameters: Sequence[FreeParameter] | None = None, target: float | None = None,
               target_sd: float | None = None, fixed: Mapping[str, float] | None = None,
-              response: str | None = None, design: str = "box_behnken", window: int = 3,
+              response: str | None = None, design: str = "box_behnken", model: str = DEFAULT_MODEL, window: int = 3,
               validation_repeats: int | None = None, workers: int | None = None, seed: int = 0,
               report: bool = True, progress: Callable | None = None, alpha: float = 0.05,
               resume_only: bool = False, if_unreachable: str = DEFAULT_IF_UNREACHABLE,
@@ -442,7 +468,13 @@ def calibrate(directory: str | os.PathLike, evaluator: Callable | None = None, *
         Free parameters held at a value for the inversion (the study: G = 0.01, the default),
         and other evaluator parameters held in every run. ``{}`` fixes nothing.
     response : str, optional
-        Response to calibrate; default the evaluator's first (``angle_deg``).
+        Response to calibrate; default the evaluator's ``default_response`` (the DEM drum's:
+        ``angle_mean_deg``, the steady mean, as the study read its EDEM runs off the stable
+        stage's profile), else its first.
+    model : {"reduced", "full"}
+        The quadratic inverted and validated against: the model reduced by backward elimination
+        (alpha out 0.1, hierarchical; the default, as the study inverted Equation 2) or the full
+        one. Where the reduction strikes out nothing, or everything, the full one is used.
     design : {"box_behnken", "central_composite", "adaptive"}
         The response-surface design over the narrowed ranges (CCD face-centred: its axial
         points stay inside the screened levels); ``adaptive``: a sequential design toward the
@@ -486,7 +518,7 @@ def calibrate(directory: str | os.PathLike, evaluator: Callable | None = None, *
     """
     t0 = time.perf_counter()
     c = _set_up(directory, evaluator, parameters=parameters, target=target, target_sd=target_sd, fixed=fixed,
-                response=response, design=design, window=window, validation_repeats=validation_repeats,
+                response=response, design=design, model=model, window=window, validation_repeats=validation_repeats,
                 workers=workers, seed=seed, report=report, progress=progress, alpha=alpha, resume_only=resume_only,
                 if_unreachable=if_unreachable, adaptive=adaptive, allow_slipping=allow_slipping, t0=t0)
     screening = _screen(c)
@@ -533,6 +565,7 @@ class _Calibration:
     target_sd: float | None
     target_info: dict
     design: str
+    model: str
     adaptive: Mapping | None
     window: int
     validation_repeats: int
@@ -556,7 +589,7 @@ class _Calibration:
         return [p.name for p in self.parameters]
 
 
-def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, response, design, window,
+def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, response, design, model, window,
             validation_repeats, workers, seed, report, progress, alpha, resume_only, if_unreachable, adaptive,
             allow_slipping, t0) -> "_Calibration":
     """`calibrate`'s inputs checked and resolved (defaults, names, the evaluator's domain, the
@@ -582,6 +615,8 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
                          f"use central_composite")
     if design == "central_composite" and len(parameters) < 2:
         raise InputError("design central_composite needs at least 2 free parameters")
+    if model not in MODELS:
+        raise InputError(f"model: {model!r} is not one of {', '.join(MODELS)}")
     if if_unreachable not in IF_UNREACHABLE:
         raise InputError(f"if_unreachable: {if_unreachable!r} is not 'error' or 'closest'")
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 2:
@@ -618,8 +653,8 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
     if slip is not None:
         notes.append(slip.note)
     responses = [str(r) for r in (getattr(evaluator, "responses", None) or [])]
-    if response is None:
-        response = responses[0] if responses else st["response"]
+    if response is None:   # the evaluator's own choice (the DEM: the steady mean), else its first
+        response = getattr(evaluator, "default_response", None) or (responses[0] if responses else st["response"])
     elif responses and response not in responses:
         raise InputError(f"--response {response!r}: the evaluator returns {', '.join(responses)}")
 
@@ -651,6 +686,8 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
     config = {"evaluator_config_hash": config_hash(ev_config), "parameters": [p.to_dict() for p in parameters],
               "swept_levels": {p.name: list(k) for p, k in swept}, "constants": constants, "design": design,
               "window": int(window), "seed": int(seed), "response": response}
+    if model != "full":   # absent for the full model, the only one before the choice: older folders resume
+        config["model"] = model
     if design == "adaptive":   # its settings too (absent for the other designs: older folders resume)
         config["adaptive"] = adaptive_options(adaptive)
     _check_config(directory, config)
@@ -659,7 +696,7 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
         directory=directory, evaluator=evaluator, parameters=parameters, column=column, constants=constants,
         at_inversion=at_inversion, swept=swept, response=response, target=target, target_sd=target_sd,
         target_info={"conditions": conditions, "source": tsource, "definition": st["definition"]}, design=design,
-        adaptive=adaptive, window=int(window), validation_repeats=int(validation_repeats), seed=seed,
+        model=model, adaptive=adaptive, window=int(window), validation_repeats=int(validation_repeats), seed=seed,
         workers=workers, progress=progress, alpha=alpha, resume_only=resume_only, report=report,
         if_unreachable=if_unreachable, allow_slipping=allow_slipping, slip=slip, spec=spec, config=config,
         t0=t0, notes=notes)
@@ -721,6 +758,7 @@ def _design_and_fit(c: "_Calibration", ranges: dict) -> dict:
             constants=c.constants, response=c.response, seed=run_seed(c.seed, _STAGE_SEED_KEY["design"]),
             workers=c.workers, progress=c.progress, options=c.adaptive, resume_only=c.resume_only, target_sd=c.target_sd, alpha=c.alpha, notes=c.notes)
         fsum = red = diag = bc = canon = None   # the quadratic's analyses; the report has the GP's own sections
+        full_fit, model = None, "gp"
     else:
         plan = box_behnken(dfactors) if c.design == "box_behnken" else central_composite(dfactors, alpha="face")
         dframe = _plan_columns(plan.frame, c.parameters, c.column, c.constants)
@@ -742,6 +780,15 @@ def _design_and_fit(c: "_Calibration", ranges: dict) -> dict:
                            "diagnostics and Box-Cox say nothing here")
         fsum = _maybe(lambda: fit_summary(fit), c.notes, "fit summary")
         red = _maybe(lambda: backward_elimination(fit, alpha_out=0.1, hierarchy=True), c.notes, "model reduction")
+        full_fit, model = fit, "full"
+        if c.model == "reduced" and red is not None:
+            if not red.removed:
+                c.notes.append("model reduction struck out no term: the full quadratic is inverted")
+            elif len(red.final_terms) <= 1:
+                c.notes.append("model reduction struck out every term (none has p < 0.1: the response does not "
+                               "resolve the factors from the noise): the full quadratic is inverted")
+            else:
+                fit, model = red.fit, "reduced"
         diag = _maybe(lambda: diagnostics(fit), c.notes, "diagnostics")
         bc = _maybe(lambda: box_cox(fit), c.notes, "Box-Cox")
         canon = _maybe(lambda: canonical_analysis(fit), c.notes, "canonical analysis")
@@ -749,7 +796,7 @@ def _design_and_fit(c: "_Calibration", ranges: dict) -> dict:
         # 5. inversion
         inv = invert(fit, c.target, fixed=c.at_inversion, target_sd=c.target_sd, alpha=c.alpha)
 
-    return {"design_frame": design_frame, "fit": fit, "inversion": inv, "fit_summary": fsum, "reduction": red,
+    return {"design_frame": design_frame, "fit": fit, "full_fit": full_fit, "model": model, "inversion": inv, "fit_summary": fsum, "reduction": red,
             "diagnostics": diag, "box_cox": bc, "canonical": canon}
 
 
@@ -801,7 +848,7 @@ def _finish(c: "_Calibration", screening, narrowing, ranges, a: dict, chosen, va
                    "config_hash": c.config["evaluator_config_hash"]},
         fidelity=fidelity, target=tgt, parameters=c.parameters, fixed=c.at_inversion, constants=c.constants,
         screening=screening, narrowing=narrowing, ranges=ranges, design=a["design_frame"], design_name=c.design,
-        fit=a["fit"], fit_summary=a["fit_summary"], reduction=a["reduction"], diagnostics=a["diagnostics"],
+        fit=a["fit"], full_fit=a["full_fit"], model=a["model"], fit_summary=a["fit_summary"], reduction=a["reduction"], diagnostics=a["diagnostics"],
         box_cox=a["box_cox"], canonical=a["canonical"], inversion=a["inversion"],
         chosen=chosen, validation=validation, validation_summary=vsum, stages=c.stages,
         wall_s=time.perf_counter() - c.t0, notes=tuple(c.notes), provenance=prov, report=None)
@@ -878,6 +925,7 @@ def reload(directory: str | os.PathLike) -> CalibrationResult:
                      target_sd=saved["target"].get("target_sd"),
                      fixed={**saved.get("fixed", {}), **saved.get("constants", {})},
                      response=saved["target"]["response"], design=cfg["design"], window=cfg["window"],
+                     model=cfg.get("model", "full"),   # a folder from before the choice inverted the full one
                      validation_repeats=max(len(saved["validation"]), 3), seed=cfg["seed"],
                      if_unreachable="closest" if "closest" in str(saved["validation_summary"].get("status"))
                      else "error",

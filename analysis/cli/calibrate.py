@@ -10,7 +10,9 @@ import sys
 from analysis.calibration.defaults import (  # one set of defaults: the API's
     DEFAULT_EVALUATOR,
     DEFAULT_IF_UNREACHABLE,
+    DEFAULT_MODEL,
     IF_UNREACHABLE,
+    MODELS,
     default_workers,
 )
 from analysis.calibration.defaults import DEFAULT_EVALUATOR_REASON as DEFAULT_REASON
@@ -50,6 +52,13 @@ def register(sub):
     p.add_argument("--tolerance", type=float, default=None, metavar="FRACTION",
                    help="--design adaptive: stop when the credible band covers at most this share of the box "
                         "(default 0: spend the budget)")
+    p.add_argument("--response", default=None, metavar="NAME",
+                   help="response to calibrate (default: the evaluator's; the DEM's is angle_mean_deg, the steady "
+                        "mean, as the study read its EDEM runs off the stable stage's profile; angle_deg is the "
+                        "maximum before collapse where the bed avalanches, the definition of the physical target)")
+    p.add_argument("--model", choices=MODELS, default=DEFAULT_MODEL,
+                   help="the quadratic inverted and validated against: reduced (default: backward elimination, "
+                        "alpha out 0.1, hierarchical, as the study inverted Equation 2) or full")
     p.add_argument("--validation-repeats", type=int, default=None, metavar="N",
                    help="validation runs (packings) at the chosen parameters, >= 3 (default: the study's 5)")
     p.add_argument("--if-unreachable", choices=IF_UNREACHABLE, default=DEFAULT_IF_UNREACHABLE,
@@ -180,7 +189,8 @@ def run(args) -> int:
     try:
         with no_empty_folder_left(args.dir):   # a refused input leaves no empty --dir behind
             res = calibrate(args.dir, evaluator, target=args.target, target_sd=args.target_sd, fixed=_fixed(args.fix),
-                            design=args.design, validation_repeats=args.validation_repeats, workers=args.workers,
+                            design=args.design, model=args.model, response=args.response,
+                            validation_repeats=args.validation_repeats, workers=args.workers,
                             seed=args.seed, report=not args.no_report, progress=progress,
                             if_unreachable=args.if_unreachable, adaptive=_adaptive(args),
                             allow_slipping=args.allow_slipping)

@@ -11,6 +11,12 @@ the packing-to-packing scatter. Responses (all finite floats, as `doe.campaign` 
 - ``slipping``: 1.0 when the bed slid on the wall as a block (its angle is then a wall-friction
   angle, not a dynamic angle of repose), else 0.0.
 
+``default_response`` is ``angle_mean_deg``, the response `analysis.calibration.calibrate`
+fits unless told otherwise: the study read its EDEM runs (Table 9) off "the seed accumulation
+profile in the stable stage" (section 4.3.3), which is the steady mean, not the maximum before
+collapse that defines its physical 38.6 deg. It is also the one that resolves the factors from
+the packings' scatter (docs/drum-response.md).
+
 Each run writes its outputs (angle series, snapshots, result.json) into the empty folder the
 campaign gives it (``uses_run_dir``: ``DIR/runs/run-NNNNN``, `doe.campaign`); the folder is not
 part of the evaluator's identity (config hash). Its checkpoint (``resume_files``) is kept when a
@@ -56,6 +62,7 @@ class DrumEvaluator:
     # run resumed while turning does not draw again (a fresh start or a filling one redraws it)
     resume_files = (CHECKPOINT_NAME, "snapshot_start.png")
     responses = ("angle_deg", "angle_mean_deg", "angle_std_deg", "slipping")
+    default_response = "angle_mean_deg"   # as the study read its simulations (module docstring)
 
     settable = None  # any configuration key can be held (`with_settings`)
 

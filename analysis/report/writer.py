@@ -399,12 +399,19 @@ def _shared_bodies(r, plots) -> dict:
 
 
 def _quadratic_bodies(r, plots) -> dict:
-    """ANOVA, equations, diagnostics, perturbation, contour and 3-D surface of the full quadratic."""
+    """ANOVA of the full quadratic (and of the reduced one where it is inverted), then the
+    equations, diagnostics, perturbation, contour and 3-D surface of the model inverted."""
     t, fit = r.target, r.fit
+    full = getattr(r, "full_fit", None) or fit
     b = {}
-    fs = pd.DataFrame({"statistic": list(fit.fit_statistics), "value": list(fit.fit_statistics.values())}).astype(object)
-    parts = ["<h3>ANOVA (partial sums of squares, coded units)</h3>", _table(fit.anova, ".4g"),
-             "<h3>Fit statistics</h3>", _table(fs, ".4g")]
+
+    def stats(f):
+        return pd.DataFrame({"statistic": list(f.fit_statistics), "value": list(f.fit_statistics.values())}).astype(object)
+    parts = ["<h3>ANOVA of the full quadratic (partial sums of squares, coded units)</h3>", _table(full.anova, ".4g"),
+             "<h3>Fit statistics of the full quadratic</h3>", _table(stats(full), ".4g")]
+    if full is not fit:
+        parts += [f"<h3>ANOVA of the reduced quadratic, the model inverted ({_e(' + '.join(fit.terms[1:]))})</h3>",
+                  _table(fit.anova, ".4g"), "<h3>Fit statistics of the reduced quadratic</h3>", _table(stats(fit), ".4g")]
     if r.fit_summary is not None:
         for name in ("sequential", "lack_of_fit", "statistics"):
             try:
@@ -415,7 +422,8 @@ def _quadratic_bodies(r, plots) -> dict:
         parts += ["<h3>Model reduction</h3>", f"<pre>{_e(r.reduction.summary())}</pre>"]
     parts.append(_notes(fit.notes))
     b["anova"] = "".join(parts)
-    b["equations"] = (f"<p><b>Coded:</b> <code>{_e(fit.coded_equation)}</code></p>"
+    b["equations"] = (f"<p>The {'reduced' if full is not fit else 'full'} quadratic, the model inverted and "
+                      f"validated against:</p><p><b>Coded:</b> <code>{_e(fit.coded_equation)}</code></p>"
                       f"<p><b>Actual:</b> <code>{_e(fit.actual_equation)}</code></p>"
                       + "<h3>Coefficients (coded)</h3>" + _table(fit.coefficients(), ".4g")
                       + ("<h3>Canonical analysis</h3><pre>" + _e(r.canonical.summary()) + "</pre>"
