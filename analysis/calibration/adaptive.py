@@ -56,6 +56,7 @@ class RenamedEvaluator:
         self.evaluator, self.column, self.constants = evaluator, dict(column), dict(constants)
         self.parameters = tuple(self.column)
         self.responses = getattr(evaluator, "responses", None)
+        self.default_response = getattr(evaluator, "default_response", None)
         self.spec = str(getattr(evaluator, "spec", None) or type(evaluator).__name__)
         base = getattr(evaluator, "config", None) or {"evaluator": self.spec}
         trivial = all(k == v for k, v in self.column.items()) and not self.constants

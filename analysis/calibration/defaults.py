@@ -27,6 +27,19 @@ MODELS = ("reduced", "full")
 DEFAULT_MODEL = "reduced"
 
 
+def calibrated_response(evaluator, response=None, fallback="angle_deg") -> str:
+    """The response a calibration fits: `response` if given (it must be one the evaluator
+    returns), else the evaluator's ``default_response`` (the DEM drum's steady mean, as the
+    study read its EDEM runs), else its first response, else `fallback`."""
+    from seedcal.errors import InputError
+    responses = [str(r) for r in (getattr(evaluator, "responses", None) or [])]
+    if response is None:
+        return getattr(evaluator, "default_response", None) or (responses[0] if responses else fallback)
+    if responses and response not in responses:
+        raise InputError(f"--response {response!r}: the evaluator returns {', '.join(responses)}")
+    return response
+
+
 def cpu_count() -> int:
     """CPUs this process may run on (the affinity mask where the OS has one)."""
     try:

@@ -32,6 +32,7 @@ import pandas as pd
 from scipy.stats import qmc
 
 from analysis.calibration.adaptive import RenamedEvaluator, evaluator_columns
+from analysis.calibration.defaults import calibrated_response
 from analysis.calibration.files import CalibrationIncomplete
 from analysis.evaluators.registry import make_evaluator
 from analysis.stats.inversion import invert
@@ -181,8 +182,7 @@ def calibrate_multifidelity(directory: str | os.PathLike, high: Callable, low: C
     factors = [Factor(p.name, min(p.levels), max(p.levels), units=p.units) for p in parameters]
     evaluators = {"low": RenamedEvaluator(low_ev, low_col, {}), "high": RenamedEvaluator(high_ev, high_col, {})}
     cost = {k: (costs or {}).get(k, getattr(e, "cpu_cost_s", None)) for k, e in (("low", low_ev), ("high", high_ev))}
-    responses = [str(r) for r in (getattr(high_ev, "responses", None) or [])]
-    response = response or (responses[0] if responses else st["response"])
+    response = calibrated_response(high_ev, response, st["response"])
     known = {} if noise_variance is None else {"noise_variance": noise_variance, "low_noise_variance": noise_variance}
     directory = campaign_folder(directory)
     design = run_multifidelity_campaign(

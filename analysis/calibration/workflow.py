@@ -66,7 +66,8 @@ import pandas as pd
 
 from analysis.calibration.adaptive import adaptive_options, adaptive_stages
 from analysis.calibration.defaults import (DEFAULT_EVALUATOR, DEFAULT_EVALUATOR_REASON, DEFAULT_IF_UNREACHABLE,
-                                           DEFAULT_MODEL, IF_UNREACHABLE, MODELS, default_workers)
+                                           DEFAULT_MODEL, IF_UNREACHABLE, MODELS, calibrated_response,
+                                           default_workers)
 from analysis.calibration.files import CONFIG_NAME, REPORT_NAME, RESULT_NAME, STAGE_DIRS, CalibrationIncomplete
 from analysis.stats.canonical import canonical_analysis
 from analysis.stats.diagnostics import box_cox, diagnostics
@@ -652,11 +653,7 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
     slip = evaluator.slip_criterion(target) if hasattr(evaluator, "slip_criterion") else None
     if slip is not None:
         notes.append(slip.note)
-    responses = [str(r) for r in (getattr(evaluator, "responses", None) or [])]
-    if response is None:   # the evaluator's own choice (the DEM: the steady mean), else its first
-        response = getattr(evaluator, "default_response", None) or (responses[0] if responses else st["response"])
-    elif responses and response not in responses:
-        raise InputError(f"--response {response!r}: the evaluator returns {', '.join(responses)}")
+    response = calibrated_response(evaluator, response, st["response"])
 
     # the evaluator's own domain (a fitted surface is not extrapolated)
     domain = evaluator_domain(evaluator)

@@ -53,6 +53,7 @@ def run_cli(args, evaluator, fixed) -> int:
     try:
         res = calibrate_multifidelity(args.dir, evaluator, low, budget_cpu_s=3600.0 * args.budget_cpu_h, costs=costs,
                                       target=args.target, target_sd=args.target_sd, fixed=fixed,
+                                      response=getattr(args, "response", None),
                                       tolerance=args.tolerance or 0.0,
                                       max_high=5 if args.max_high is None else args.max_high,
                                       workers=args.workers, seed=args.seed)

@@ -140,6 +140,8 @@ class BiasedLowFidelity:
                                  f"{missing[0]!r} ({', '.join(self.parameters)})")
         self.parameter_kinds = getattr(base, "parameter_kinds", None)
         self.responses = getattr(base, "responses", None) or ("angle_deg",)
+        # the response biased: the one a calibration fits (`calibrated_response`), the base's own
+        self.default_response = getattr(base, "default_response", None)
         self.cpu_cost_s = _nonneg_seconds(cost_s, "cost_s")
         spec = str(getattr(base, "spec", None) or type(base).__name__)
         self.spec = f"biased-low({spec})"
@@ -151,7 +153,7 @@ class BiasedLowFidelity:
 
     def __call__(self, params, seed):
         out = dict(self.base(params, seed))
-        r = self.responses[0]
+        r = self.default_response or self.responses[0]
         out[r] = _low_law(float(out[r]), float(params[self.wall_rolling]) - 0.02, float(params[self.static]) - 0.4)
         return out
 
