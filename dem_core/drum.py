@@ -298,8 +298,9 @@ class Filling:
                              f"packing fraction {self.packing_fraction:g}; at most {cap} fit")
 
     def surface_offset(self, drum: Drum) -> float:
-        """Height of the settled, flat bed surface above the drum axis [m] (negative below it)."""
-        return bed_surface_offset(self.fill_ratio, drum.radius)
+        """Height of the settled, flat bed surface above the drum axis [m] (negative below it), at
+        the settled bulk fill (`bulk_fill_ratio`: for a solid fill, at the assumed packing)."""
+        return bed_surface_offset(self.bulk_fill_ratio, drum.radius)
 
     def to_dict(self) -> dict:
         return {"fill_ratio": self.fill_ratio, "packing_fraction": self.packing_fraction,

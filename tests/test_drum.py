@@ -50,6 +50,15 @@ def test_bed_surface_offset_closed_form():
     assert study_filling().surface_offset(study_drum()) < 0
 
 
+def test_surface_offset_of_a_solid_fill_is_at_its_bulk_fill():
+    # 30 % of the drum in seeds at a packing of 0.5 is a settled bulk fill of 0.6: above the axis
+    drum = study_drum()
+    solid = Filling(0.3, packing_fraction=0.5, basis="solid")
+    assert solid.surface_offset(drum) == pytest.approx(bed_surface_offset(0.6, drum.radius), rel=1e-12)
+    assert solid.surface_offset(drum) > 0
+    assert Filling(0.6, packing_fraction=0.5).surface_offset(drum) == pytest.approx(solid.surface_offset(drum))
+
+
 def test_walls():
     d = study_drum()
     w = d.walls()

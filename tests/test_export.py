@@ -139,6 +139,31 @@ def test_too_short_periodic_slice_is_refused(tmp_path):
         export(load_config("smoke", sets=["drum.length_m=0.02"]), "liggghts", tmp_path)
 
 
+def test_insertion_region_of_a_deep_bed_reaches_above_its_surface(tmp_path):
+    """The deck's insertion region for the presets' solid fill (30 % of the drum in seeds, a
+    settled bulk fill of 0.6 at the preset's packing): the bodies' centres in the circle of radius
+    R - gap - r_bound (so that no clump is placed against the wall) above the axis, reaching up
+    to the top of the drum, well above the settled surface (the flat segment of fill 0.6)."""
+    import re
+
+    from dem_core.drum import bed_surface_offset
+    cfg = load_config("quick")
+    assert (cfg["drum.fill_basis"], cfg["drum.fill_ratio"]) == ("solid", 0.3)
+    export(cfg, "liggghts", tmp_path)
+    deck = (tmp_path / "in.drum").read_text()
+    num = r"(-?[0-9.e-]+)"
+    cyl = re.search(rf"region ins_drum cylinder z 0\. 0\. {num} {num} {num} units box", deck)
+    blk = re.search(rf"region ins_above block {num} {num} {num} {num} {num} {num} units box", deck)
+    assert cyl and blk and "region ins intersect 2 ins_drum ins_above" in deck
+    R, phi = 0.075, cfg["drum.packing_fraction"]
+    rc, floor, top = float(cyl.group(1)), float(blk.group(3)), float(blk.group(4))
+    surface = bed_surface_offset(0.3 / phi, R)
+    assert surface > 0.01                       # a deep bed: its surface 12 mm above the axis
+    # the bounding radius of an 8-sphere seed (21 mm long) is 10.1-10.8 mm
+    assert 0.064 < rc < R - 0.0101 and floor == 0.0 and top == rc
+    assert top - surface > 0.035                # room above the settled bed for the last waves
+
+
 # ---------------------------------------------------------------------------------------------
 def _run_liggghts(folder, timeout=240):
     out = subprocess.run([LIGGGHTS, "-in", "in.drum", "-log", "log.drum"], cwd=folder, capture_output=True,

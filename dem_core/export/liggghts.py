@@ -88,31 +88,37 @@ def multisphere_template(fix_id, seed, path, template, density, inertia_tensor=N
 
 
 def _insertion_plan(case, rb, gap, wave_fraction, settle_s) -> dict:
-    """LIGGGHTS's insertion of `case`'s particles (bounding radius `rb`): waves into a box in the
-    upper drum, above the settled bed's surface, each wave falling out of the box before the next
-    (random sequential insertion of the whole count at once jams well below it, with bounding
-    spheres). Returns the box, the waves and their steps; InputError if the drum has no room."""
+    """LIGGGHTS's insertion of `case`'s particles (bounding radius `rb`): waves into the drum's
+    upper part, each wave falling out of the region before the next (random sequential insertion
+    of the whole count at once jams well below it, with bounding spheres). The region holds the
+    bodies' centres: the circle of radius R - gap - rb (all_in alone let clumps be placed
+    against the wall, and their tip spheres were pushed through the mesh), above a floor at the
+    settled surface plus a bounding radius, or at the axis if that is lower. A deep bed (a solid
+    fill of 0.3 is about 0.7 bulk) grows into the region, and the overlap checks then place each
+    wave in the room left above the bed's current surface, up to the top of the drum. Returns
+    the region, the waves and their steps; InputError if the drum has no room."""
     cfg, drum = case.config, case.drum
     R, L = drum.radius, drum.length
-    rr = R - rb - gap
-    yb = case.filling.surface_offset(drum) + rb
-    yt = 0.6 * rr
-    if rr <= 0 or yt - yb < 2 * rb or L - 2 * gap <= 2 * rb:
+    rc = R - gap - rb
+    yb = min(case.filling.surface_offset(drum) + rb, 0.0)
+    if rc <= 0 or rc - yb < 2 * rb or L - 2 * gap <= 2 * rb:
         raise InputError(f"drum: {1e3 * drum.diameter:g} x {1e3 * L:g} mm has no room to insert particles of "
                          f"bounding radius {1e3 * rb:.3g} mm")
-    half_x = math.sqrt(rr * rr - max(yb * yb, yt * yt))
     box_z = (0.0, L) if drum.periodic else (gap, L - gap)
-    box_volume = 2 * half_x * (yt - yb) * (box_z[1] - box_z[0] - 2 * rb)
-    per_wave = max(1, min(case.n_particles, int(wave_fraction * box_volume / case.particles.mean_volume_m3)))
+    c = yb / rc                              # the region: the circle's segment above yb
+    area = rc * rc * (math.acos(c) - c * math.sqrt(1 - c * c))
+    region_volume = area * (box_z[1] - box_z[0] - 2 * rb)
+    per_wave = max(1, min(case.n_particles, int(wave_fraction * region_volume / case.particles.mean_volume_m3)))
     g_ = float(np.linalg.norm(cfg["engine.gravity_m_s2"])) or 9.81
-    every = max(1, int(math.ceil(math.sqrt(2 * (yt - yb + 2 * rb) / g_) / case.dt_s)))
+    every = max(1, int(math.ceil(math.sqrt(2 * (rc - yb) / g_) / case.dt_s)))
     waves = int(math.ceil(case.n_particles / per_wave))
     # a wave may place fewer than asked (no room found in ntry_mc tries: 472 of 583 seeds in one
-    # 2-rank run); fix insert then goes on inserting every `every` steps until the whole count is
-    # in (LIGGGHTS' FixInsert::pre_exchange), so the insertion run allows spare waves; it stops
-    # inserting once the count is reached and the rest of the run is settling
+    # 2-rank run, and late waves of a deep bed find part of the region taken); fix insert then
+    # goes on inserting every `every` steps until the whole count is in (LIGGGHTS'
+    # FixInsert::pre_exchange), so the insertion run allows spare waves; it stops inserting once
+    # the count is reached and the rest of the run is settling
     spare = max(2, int(math.ceil(0.5 * waves)))
-    return {"half_x": half_x, "y": (yb, yt), "z": box_z, "per_wave": per_wave, "every": every, "waves": waves,
+    return {"radius": rc, "y": (yb, rc), "z": box_z, "per_wave": per_wave, "every": every, "waves": waves,
             "spare": spare, "insert_steps": (waves + spare) * every,
             "settle_steps": int(math.ceil(settle_s / case.dt_s))}
 
@@ -259,9 +265,12 @@ def liggghts_deck(case: DrumCase, *, segments=None, processors=None, dump=True, 
             pnames.append(f"pts{k} {_f(1.0 / len(tpls))}")
         # numberbased: seedcal draws each body's template uniformly by number (plain 'discrete' is by mass)
         w(f"fix pdd1 all particledistribution/discrete/numberbased {seeds[-2]} {len(tpls)} {' '.join(pnames)}")
-        hx, (yb, yt), (z0, z1) = plan["half_x"], plan["y"], plan["z"]
+        rad, (yb, yt), (z0, z1) = plan["radius"], plan["y"], plan["z"]
         every, per_wave = plan["every"], plan["per_wave"]
-        w(f"region ins block {_f(-hx)} {_f(hx)} {_f(yb)} {_f(yt)} {_f(z0)} {_f(z1)} units box")
+        # the centres' circle above the floor yb: a cylinder intersected with a block
+        w(f"region ins_drum cylinder z 0. 0. {_f(rad)} {_f(z0)} {_f(z1)} units box")
+        w(f"region ins_above block {_f(-rad)} {_f(rad)} {_f(yb)} {_f(yt)} {_f(z0)} {_f(z1)} units box")
+        w("region ins intersect 2 ins_drum ins_above")
         orient = " orientation random" if multi else ""
         w(f"# {case.n_particles} particles in {plan['waves']} wave(s) of {per_wave}, one every {every} steps "
           f"({plan['spare']} spare waves in case some fall short)")
