@@ -477,6 +477,7 @@ def test_the_evaluators_default_response_is_calibrated(tmp_path):
         spec, config = "two-responses", {"evaluator": "two-responses"}
         responses = ("angle_deg", "angle_lower_deg")
         default_response = "angle_lower_deg"
+        response_descriptions = {"angle_lower_deg": "the angle less 5 deg"}
 
         def __call__(self, params, seed):
             y = inner(params, seed)["angle_deg"]
@@ -485,6 +486,9 @@ def test_the_evaluators_default_response_is_calibrated(tmp_path):
     lower = calibrate(tmp_path / "default", ev, report=False)
     upper = calibrate(tmp_path / "chosen", ev, report=False, response="angle_deg")
     assert lower.response == "angle_lower_deg" and upper.response == "angle_deg"
+    # the calibration says what its response is, where the evaluator says it
+    assert "response angle_lower_deg: the angle less 5 deg" in lower.notes
+    assert not any(n.startswith("response ") for n in upper.notes)
     assert lower.design["angle_lower_deg"].to_numpy() == pytest.approx(upper.design["angle_deg"].to_numpy() - 5.0)
     with pytest.raises(InputError, match="--response 'nope': the evaluator returns angle_deg, angle_lower_deg"):
         calibrate(tmp_path / "bad", ev, report=False, response="nope")

@@ -654,6 +654,9 @@ def _set_up(directory, evaluator, *, parameters, target, target_sd, fixed, respo
     if slip is not None:
         notes.append(slip.note)
     response = calibrated_response(evaluator, response, st["response"])
+    meaning = (getattr(evaluator, "response_descriptions", None) or {}).get(response)
+    if meaning:
+        notes.append(f"response {response}: {meaning}")
 
     # the evaluator's own domain (a fitted surface is not extrapolated)
     domain = evaluator_domain(evaluator)

@@ -63,6 +63,16 @@ class DrumEvaluator:
     resume_files = (CHECKPOINT_NAME, "snapshot_start.png")
     responses = ("angle_deg", "angle_mean_deg", "angle_std_deg", "slipping")
     default_response = "angle_mean_deg"   # as the study read its simulations (module docstring)
+    # what each calibrated response is, for the calibration's notes and report
+    response_descriptions = {
+        "angle_mean_deg": "the steady mean of each run's angle series, as the study read its EDEM runs (Table 9: "
+                          "'the seed accumulation profile in the stable stage'); the study's physical 38.6 deg is the "
+                          "maximum before collapse, and the study matched the one to the other (--response angle_deg "
+                          "fits the simulated maximum before collapse instead)",
+        "angle_deg": "the dynamic angle as seedcal reports it: the mean maximum before collapse where the bed "
+                     "avalanches (the physical target's definition), else the steady mean; its packings scatter "
+                     "more than the steady mean's (docs/drum-response.md)",
+    }
 
     settable = None  # any configuration key can be held (`with_settings`)
 
