@@ -60,6 +60,13 @@ res.screening.head(10)
 
 # %% [markdown]
 # ### The design, its fit and the solution set
+#
+# `res.full_fit` is the full quadratic (the model Table 10 analyses); `res.fit` the model inverted
+# and validated against: the quadratic reduced by backward elimination, as the study inverted its
+# Equation 2 (`model="full"` inverts the full one).
+
+# %%
+res.full_fit.anova
 
 # %%
 res.fit.anova
@@ -89,7 +96,7 @@ res.validation
 exact = calibrate(work / "exact", study_evaluator(noise=False), seed=0, report=False)
 study = reproduce()
 print("design ranges:", exact.ranges)
-coef = pd.DataFrame({"calibrate (bare surface)": exact.fit.params_coded,
+coef = pd.DataFrame({"calibrate (bare surface)": exact.full_fit.params_coded,
                      "reproduce: full model, Table 9 reconciled": study.equation2.set_index("term")["full_reconciled"]})
 coef["difference"] = coef.iloc[:, 0] - coef.iloc[:, 1].astype(float)
 assert coef["difference"].abs().max() < 1e-9
