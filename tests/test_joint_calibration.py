@@ -64,6 +64,17 @@ def test_two_conditions_pin_down_what_one_leaves_a_curve(tmp_path):
     assert again.estimate == r.estimate
 
 
+def test_the_conditions_are_fitted_on_the_calibrated_response(tmp_path):
+    """Each condition's quadratic is fitted to the response the main calibration fits (the
+    evaluator's default_response): angles 2 deg lower on a response 2 deg lower give the truth."""
+    from lower_angle import OFFSET_DEG, LowerAngle
+    cond = _conditions([(5, "304", 30), (15, "304", 30)])
+    cond["angle_deg"] = cond["angle_deg"] - OFFSET_DEG
+    r = calibrate_joint(tmp_path / "j", LowerAngle(), cond, fixed={"E": 0.012})
+    assert r.estimate["F"] == pytest.approx(0.35, abs=1e-8) and r.estimate["G"] == pytest.approx(0.015, abs=1e-8)
+    assert "simulated angle: angle_lower_deg" in r.notes
+
+
 def test_weighted_with_intervals_and_three_parameters(tmp_path):
     # a second fill breaks the speed-only degeneracy (the law's docstring); SD 0.1 deg each
     cond = _conditions([(5, "304", 30), (10, "304", 30), (15, "304", 30), (10, "304", 35), (15, "304", 35)], sd=0.1)

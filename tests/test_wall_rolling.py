@@ -17,6 +17,7 @@ from scipy.stats import t as student_t
 from analysis.study import study_evaluator
 from analysis.cli import main
 from analysis.evaluators.synthetic import SyntheticDrumEvaluator
+from lower_angle import LowerAngle
 from analysis.calibration.wall_rolling import calibrate_wall_rolling, crossing, fixed_parameters, study_wall_targets
 from seedcal.errors import InputError
 
@@ -190,3 +191,17 @@ def test_dem_wall_stage_tiny_preset(tmp_path):
             assert f",drum.wall={w.wall}," in store.meta["evaluator_spec"]
         assert w.crossing["value"] is not None or w.crossing["closest"] is not None
     print(r.summary())
+
+
+def test_the_sweep_matches_the_calibrated_response(tmp_path):
+    """The wall stage matches the physical angle with the response the main calibration fits
+    (the evaluator's default_response: the DEM's steady mean), or the one given."""
+    r = calibrate_wall_rolling(tmp_path / "w", LowerAngle(), walls=["Q235"], angles={"Q235": 33.5})
+    # 33.5 on a response 2 deg below the law is the law's own root for 35.5
+    assert r["Q235"].rolling_friction == pytest.approx(_law_root(35.5, "Q235", 10.0, 0.30), abs=1e-12)
+    assert "simulated angle: angle_lower_deg" in r["Q235"].notes
+    plain = calibrate_wall_rolling(tmp_path / "p", LowerAngle(), walls=["Q235"], angles={"Q235": 35.5},
+                                   response="angle_deg")
+    assert plain["Q235"].rolling_friction == pytest.approx(r["Q235"].rolling_friction, abs=1e-12)
+    with pytest.raises(InputError, match="--response 'nope'"):
+        calibrate_wall_rolling(tmp_path / "x", LowerAngle(), walls=["Q235"], response="nope")

@@ -46,6 +46,7 @@ from scipy.optimize import least_squares
 from scipy.stats import norm, qmc
 from scipy.stats import t as student_t
 
+from analysis.calibration.defaults import calibrated_response
 from analysis.calibration.files import CalibrationIncomplete
 from analysis.stats.inversion import invert
 from analysis.parameters import FreeParameter, split_fixed
@@ -334,7 +335,7 @@ class JointCalibrationResult(ResultFile):
 def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2", *,
                     parameters=None, fixed: Mapping[str, float] | None = None, design: str = "auto",
                     alpha: float = 0.05, n_starts: int = 16, workers: int = 1, seed: int = 0,
-                    progress=None, write: bool = True) -> JointCalibrationResult:
+                    progress=None, write: bool = True, response: str | None = None) -> JointCalibrationResult:
     """Run (or resume) the joint calibration over drum conditions (module docstring).
 
     Parameters
@@ -360,12 +361,19 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
         Starting points of the least-squares search.
     workers, seed, progress :
         As `analysis.calibration.workflow.calibrate` (progress: ``progress(label) -> callable``).
+    response : str, optional
+        The simulated response fitted per condition; default as the main calibration
+        (`analysis.calibration.defaults.calibrated_response`: the DEM's steady mean), held in the
+        fits' ``angle_deg`` column.
     """
 
 
     t0 = time.perf_counter()
     check_wall_evaluator(evaluator)
+    response = calibrated_response(evaluator, response)
     cond, notes = load_conditions(conditions)
+    if response != "angle_deg":
+        notes.append(f"simulated angle: {response}")
     parameters = tuple(parameters) if parameters is not None else joint_parameters()
     if not parameters or not all(isinstance(p, FreeParameter) for p in parameters):
         raise InputError("parameters: give FreeParameter objects (at least two)")
@@ -423,9 +431,10 @@ def calibrate_joint(directory: str | os.PathLike, evaluator, conditions="table2"
                                         f"{res.status.n_runs} runs failed; see `seedcal status {cdir}`; rerun to "
                                         f"retry them")
         out = campaign_results(cdir).frame
-        if "angle_deg" not in out.columns:
-            raise InputError(f"condition {i}: the evaluator returned no response 'angle_deg'")
-        data = out[[c for c in plan.frame.columns] + ["angle_deg"]].copy()
+        if response not in out.columns:
+            raise InputError(f"condition {i}: the evaluator returned no response {response!r}")
+        data = out[[c for c in plan.frame.columns]].copy()
+        data["angle_deg"] = out[response]
         if "slipping" in out.columns and (out["slipping"] > 0.5).any():
             notes.append(f"condition {i} ({row['label']}): {int((out['slipping'] > 0.5).sum())} of {len(out)} runs "
                          f"SLIPPED (a wall-friction angle, not a dynamic angle of repose)")

@@ -48,6 +48,7 @@ import pandas as pd
 from scipy.optimize import brentq
 from scipy.stats import t as student_t
 
+from analysis.calibration.defaults import calibrated_response
 from analysis.calibration.files import CalibrationIncomplete, load_calibration
 from doe.campaign import campaign_folder, campaign_results, run_campaign, run_seed
 from seedcal import data as sdata
@@ -478,7 +479,7 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
                            levels: Sequence[float] | None = None, repeats: int = 1,
                            calibration: str | os.PathLike | None = None, fixed: Mapping[str, float] | None = None,
                            method: str = "linear", alpha: float = 0.05, workers: int = 1, seed: int = 0,
-                           progress=None, write: bool = True) -> WallRollingResult:
+                           progress=None, write: bool = True, response: str | None = None) -> WallRollingResult:
     """Run (or resume) the wall rolling-friction sweeps of section 4.3.6 (module docstring).
 
     Parameters
@@ -514,9 +515,14 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
         ``progress(wall) -> progress(finished, failed)``.
     write : bool
         Write ``walls.json``.
+    response : str, optional
+        The simulated response matched to the physical angles; default as the main calibration
+        (`analysis.calibration.defaults.calibrated_response`: the DEM's steady mean). The runs'
+        ``angle_deg`` column holds it.
     """
     t0 = time.perf_counter()
     check_wall_evaluator(evaluator)
+    response = calibrated_response(evaluator, response)
     if isinstance(walls, str):
         walls = [walls]
     walls = [str(w).strip() for w in walls]
@@ -605,11 +611,11 @@ def calibrate_wall_rolling(directory: str | os.PathLike, evaluator, *, walls: Se
                                         + f"; see `seedcal status {wdir}`; rerun to retry them")
         frame = campaign_results(wdir).frame
         seeds = {r["run"]: r["seed"] for r in res.status.runs}
-        if "angle_deg" not in frame.columns:
-            raise InputError(f"wall {w}: the evaluator returned no response 'angle_deg'")
+        if response not in frame.columns:
+            raise InputError(f"wall {w}: the evaluator returned no response {response!r}")
         runs = pd.DataFrame({"run": frame["run"].astype(int), "seed": [seeds[int(r)] for r in frame["run"]],
-                             "rolling_friction": frame[key].astype(float), "angle_deg": frame["angle_deg"].astype(float)})
-        wnotes = [tgt["note"]]
+                             "rolling_friction": frame[key].astype(float), "angle_deg": frame[response].astype(float)})
+        wnotes = [tgt["note"]] + ([f"simulated angle: {response}"] if response != "angle_deg" else [])
         if "slipping" in frame.columns:
             runs["slipping"] = frame["slipping"].astype(float)
             n = int((runs["slipping"] > 0.5).sum())

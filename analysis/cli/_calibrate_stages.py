@@ -79,11 +79,12 @@ def run_stage(args, evaluator, fixed, progress) -> int:
                                          repeats=args.repeats,
                                          calibration=d if (d / RESULT_NAME).is_file() else None,
                                          fixed=fixed or None, method=args.crossing, workers=args.workers,
-                                         seed=args.seed, progress=progress)
+                                         seed=args.seed, progress=progress, response=args.response)
         else:
             from analysis.calibration.joint import JOINT_DIR, calibrate_joint
             res = calibrate_joint(d / JOINT_DIR, evaluator, args.conditions or "table2", fixed=fixed or None,
-                                  workers=args.workers, seed=args.seed, progress=progress)
+                                  workers=args.workers, seed=args.seed, progress=progress,
+                                  response=args.response)
     except CalibrationIncomplete as exc:
         print(f"seedcal calibrate: {exc}", file=sys.stderr)
         return 1
