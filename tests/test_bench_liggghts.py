@@ -1,5 +1,6 @@
 """benchmarks/bench_liggghts_drum.py's timings: several timed runs per code, the fastest kept,
 on a case small enough to run in seconds (LIGGGHTS itself where it is installed)."""
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -56,15 +57,23 @@ def test_seedcal_reports_each_timed_run_and_keeps_the_fastest():
 
 
 def _liggghts_states():
-    """The scheduler state (R, S, T: stopped, ...) of every running LIGGGHTS process."""
-    out = {}
+    """The scheduler state (R, S, T: stopped, ...) of every LIGGGHTS process this test started
+    (a descendant of this process: other LIGGGHTS runs on the machine are not counted)."""
+    parent, state, name = {}, {}, {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            name, rest = stat.read_text().split("(", 1)[1].rsplit(")", 1)
+            head, rest = stat.read_text().split("(", 1)[1].rsplit(")", 1)
         except OSError:
             continue
-        if name == "liggghts":
-            out[int(stat.parent.name)] = rest.split()[0]
+        pid, fields = int(stat.parent.name), rest.split()
+        name[pid], state[pid], parent[pid] = head, fields[0], int(fields[1])
+    me, out = os.getpid(), {}
+    for pid in (p for p, n in name.items() if n == "liggghts"):
+        up = parent.get(pid)
+        while up not in (None, 0, 1, me):
+            up = parent.get(up)
+        if up == me:
+            out[pid] = state[pid]
     return out
 
 
