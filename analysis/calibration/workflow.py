@@ -16,8 +16,9 @@ The study's section 4.3, run unattended through any evaluator (`doe.campaign`):
    a sequential design toward the target, fitted by a Gaussian process and inverted, in place
    of steps 3-5 (`analysis.calibration.adaptive`).
 4. **Fit**: the full quadratic (the model Table 10 analyses), Design-Expert's ANOVA and fit
-   statistics, the fit summary, backward elimination (alpha out 0.1, hierarchical),
-   diagnostics, Box-Cox and canonical analysis (`analysis.stats.rsm` and friends).
+   statistics, the fit summary, backward elimination (alpha out 0.1, hierarchical); then
+   diagnostics, Box-Cox and canonical analysis of the model inverted (`analysis.stats.rsm` and
+   friends).
 5. **Inversion** of the model to the target: the reduced quadratic by default (as the study
    inverted Equation 2, Table 10's model with its insignificant terms struck out, and as
    Design-Expert optimises the reduced model), or the full one (``model="full"``); default
@@ -279,7 +280,7 @@ class CalibrationResult(ResultFile):
         if table in ("anova", "coefficients"):
             return self.fit.to_frame(table)
         if table in ("full_anova", "full_coefficients"):
-            return (self.full_fit or self.fit).to_frame(table.removeprefix("full_"))
+            return (self.fit if self.full_fit is None else self.full_fit).to_frame(table.removeprefix("full_"))
         if table == "solutions":
             return self.inversion.to_frame()
         if table == "curve":

@@ -402,7 +402,7 @@ def _quadratic_bodies(r, plots) -> dict:
     """ANOVA of the full quadratic (and of the reduced one where it is inverted), then the
     equations, diagnostics, perturbation, contour and 3-D surface of the model inverted."""
     t, fit = r.target, r.fit
-    full = getattr(r, "full_fit", None) or fit
+    full = fit if getattr(r, "full_fit", None) is None else r.full_fit
     b = {}
 
     def stats(f):
