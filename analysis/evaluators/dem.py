@@ -14,8 +14,8 @@ the packing-to-packing scatter. Responses (all finite floats, as `doe.campaign` 
 ``default_response`` is ``angle_mean_deg``, the response `analysis.calibration.calibrate`
 fits unless told otherwise: the study read its EDEM runs (Table 9) off "the seed accumulation
 profile in the stable stage" (section 4.3.3), which is the steady mean, not the maximum before
-collapse that defines its physical 38.6 deg. It is also the one that resolves the factors from
-the packings' scatter (docs/drum-response.md).
+collapse that defines its physical 38.6 deg. Over the four 17-run designs measured, its
+packings also scatter less and its reduced quadratic predicts better (docs/drum-response.md).
 
 Each run writes its outputs (angle series, snapshots, result.json) into the empty folder the
 campaign gives it (``uses_run_dir``: ``DIR/runs/run-NNNNN``, `doe.campaign`); the folder is not
