@@ -63,6 +63,14 @@ def test_dem_evaluator_states_the_offset(offsets_file):
 # 30 % as the seeds' own volume, docs/drum-response.md)
 BASELINE_LAW = "engine.tangential_limit=truncate_spring"
 BASELINE_SETS = [BASELINE_LAW, "drum.fill_basis=bulk"]
+# and smoke's step then (it now steps at safety 1.0), with the texts that said so
+BASELINE_SETS_SMOKE = BASELINE_SETS + [
+    "time.safety=0.5",
+    "description=Under a minute on 2 cores, for tests, notebooks and demos: a 25 mm periodic slice, "
+    "4-sphere seeds, 3 s turning.",
+    "simplifies=Everything quick simplifies, plus a 25 mm slice (one seed, 21 mm, and a gap: a shorter "
+    "period would let a seed meet its own image), 4 spheres per seed, one size, 0.5 s filling and 3 s "
+    "turning (no steady state is expected)."]
 
 
 def test_committed_baselines_are_runs_of_the_liggghts_law(tmp_path):
@@ -83,7 +91,8 @@ def test_committed_baselines_are_runs_of_the_liggghts_law(tmp_path):
     from analysis.evaluators.dem import DrumEvaluator
     for name, rec in [("reference", shipped["reference"]), *shipped["offsets"].items()]:
         seed = rec["hash_seed"]
-        assert P.load_config(name, seed=seed, sets=BASELINE_SETS).config_hash() == rec["config_hash"]
+        then = BASELINE_SETS_SMOKE if name == "smoke" else BASELINE_SETS
+        assert P.load_config(name, seed=seed, sets=then).config_hash() == rec["config_hash"]
         assert P.load_config(name, seed=seed).config_hash() != rec["config_hash"]
         if name != "reference":
             assert P.measured_offset(name) is None
