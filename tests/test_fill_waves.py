@@ -12,6 +12,7 @@ from dem_core.presets import load_config
 from dem_core.simulate import initial_bed, simulate_drum
 from seedcal.errors import InputError
 
+from committed_baselines import BASELINE_SETS_SMOKE
 from test_simulate import TINY
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,8 +99,9 @@ def test_caps_that_stand_still():
 
 def test_new_keys_at_their_old_behaviour_keep_the_committed_hashes():
     # the committed smoke baselines ran a bulk fill under the LIGGGHTS tangential law, before
-    # drum.fill_basis and drum.caps_turn existed: with those two set as they ran, the hash is theirs
-    old = ["engine.tangential_limit=truncate_spring", "drum.fill_basis=bulk"]
+    # drum.fill_basis and drum.caps_turn existed (and at smoke's old step): with those set as
+    # they ran, the hash is theirs
+    old = BASELINE_SETS_SMOKE
     with open(ROOT / "benchmarks" / "results" / "smoke_baseline.json") as fh:
         committed = {r["seed"]: r["config_hash"] for r in json.load(fh)["runs"] if not r.get("sets")}
     for seed, h in committed.items():
