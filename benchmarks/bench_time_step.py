@@ -13,7 +13,7 @@ every step, so there the finest step is the yardstick.
     NUMBA_NUM_THREADS=1 python benchmarks/bench_time_step.py [--out FILE]
 
 About a minute on one core. The drum's own answer to the same question (Table 9 at both
-steps) is `bench_table9.py --committed --paired smoke_solid30_capped smoke_solid30_capped_dt10`.
+steps) is `bench_table9.py --committed --paired smoke_solid30_capped smoke_solid30_capped_safety1`.
 """
 from __future__ import annotations
 
