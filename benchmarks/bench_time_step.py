@@ -49,7 +49,7 @@ def main(argv=None) -> int:
                                 set={"seed.shear_modulus": 1e6, "safety": safety,
                                      "impact_speed_m_s": DESIGN_SPEED})
                 dt = r.params["dt_s"]
-                per_contact = 10.0 / safety
+                per_contact = r.params["hertz_time_s"] / dt     # at DESIGN_SPEED, as the step was set
                 converged.setdefault((target, speed), r.restitution)     # SAFETIES[0] first
                 err = r.restitution / r.input_restitution - 1.0
                 step_err = r.restitution / converged[(target, speed)] - 1.0
