@@ -35,6 +35,21 @@ def test_import_is_light():
     assert out.strip() == "[]"
 
 
+def test_the_command_lines_parser_loads_no_numerical_library():
+    """`seedcal --help` (and every command's parsing) builds the parser without the libraries the
+    commands use: each subcommand imports its own when it runs."""
+    code = ("import sys, analysis.cli as cli; cli.build_parser(); "
+            "print(sorted(m for m in ('pandas', 'scipy', 'statsmodels', 'numba', 'pyDOE3', 'sklearn', "
+            "'matplotlib', 'doe', 'dem_core') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    # and the help itself is still complete: every subcommand is listed
+    help_text = subprocess.run([sys.executable, "-m", "analysis.cli", "--help"], cwd=ROOT, capture_output=True,
+                               text=True, check=True).stdout
+    for command in ("calibrate", "simulate", "plan", "fit", "invert", "predict", "run", "report", "status"):
+        assert command in help_text
+
+
 def test_quickstart_example_runs(capsys):
     text = (ROOT / "docs" / "api-quickstart.md").read_text()
     code = re.search(r"```python\n(.*?)```", text, re.S).group(1)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import sys
 
-from analysis.calibration.multifidelity import calibrate_multifidelity
 from analysis.calibration.files import CalibrationIncomplete
 from analysis.cli._common import number_assignments
 from analysis.evaluators.registry import make_evaluator
@@ -49,6 +48,7 @@ def run_cli(args, evaluator, fixed) -> int:
     bad = [k for k in costs if k not in ("low", "high")]
     if bad:
         raise InputError(f"--fidelity-cost {bad[0]}=...: the levels are low and high")
+    from analysis.calibration.multifidelity import calibrate_multifidelity  # (statsmodels: not for --help)
     low = make_evaluator(args.low_fidelity) if args.low_fidelity else None
     try:
         res = calibrate_multifidelity(args.dir, evaluator, low, budget_cpu_s=3600.0 * args.budget_cpu_h, costs=costs,

@@ -5,16 +5,17 @@ import contextlib
 import signal
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
-
-from doe.factors import parse_factor_spec
-from doe.plan import coded_column, factor_candidates, read_table
 from seedcal.errors import InputError
+
+if TYPE_CHECKING:   # doe (pandas, pyDOE3, scipy.stats) is imported where a command runs, not to build the parser
+    import pandas as pd
 
 
 def read_data(path: str) -> tuple[pd.DataFrame, list | None]:
     """A results CSV and the factors of its sidecar (None without one); InputError if unreadable."""
+    from doe.plan import read_table
     return read_table(path)
 
 
@@ -26,6 +27,8 @@ def factor_arguments(frame: pd.DataFrame, specs, sidecar, responses, extra_skip=
     Without --factor: the sidecar's factors, else every column that is not a response, a plan
     column (any spelling: Run, Std, Block ...), a coded column or in `extra_skip`, with a note.
     """
+    from doe.factors import parse_factor_spec
+    from doe.plan import coded_column, factor_candidates
     side = {f.name: f for f in (sidecar or [])}
     if specs:
         given, order = {}, []

@@ -3,14 +3,16 @@ and prediction intervals (`ResponseSurfaceFit.predict`; Design-Expert's "Point p
 from __future__ import annotations
 
 import sys
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from analysis.cli.fit import add_surface_arguments, surfaces_from_arguments
 from seedcal.atomic import check_writable, write_text
 from seedcal.errors import InputError
 from seedcal.jsonio import dumps
 from seedcal.provenance import stamp
+
+if TYPE_CHECKING:   # pandas is imported where a command runs, not to build the parser
+    import pandas as pd
 
 HELP = "predict a fitted response surface at given points, with confidence and prediction intervals"
 
@@ -50,10 +52,13 @@ def points_argument(specs, option: str = "--at") -> pd.DataFrame:
                 raise InputError(f"{option} {spec!r}: {name!r} given twice")
             row[name] = _value(value)
         rows.append(row)
+    import pandas as pd
     return pd.DataFrame(rows)
 
 
 def run(args) -> int:
+    import pandas as pd
+
     from doe.plan import read_table
 
     if args.out:

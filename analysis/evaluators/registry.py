@@ -17,11 +17,13 @@
 from __future__ import annotations
 
 import re
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
-from analysis.stats.surface import SurfaceEvaluator
 from analysis.evaluators.synthetic import make_synthetic_evaluator
 from seedcal.errors import InputError
+
+if TYPE_CHECKING:
+    from analysis.stats.surface import SurfaceEvaluator
 
 __all__ = ["make_evaluator", "register_evaluator", "evaluator_kinds"]
 
@@ -40,6 +42,7 @@ def _make_surface(arg: str, options: dict) -> SurfaceEvaluator:
                 raise InputError(f"--evaluator surface:{arg}: {key} must be a number") from None
     if options:
         raise InputError(f"--evaluator surface:{arg}: unknown option {next(iter(options))!r} (noise, delay)")
+    from analysis.stats.surface import SurfaceEvaluator   # (pandas: imported when a spec names it)
     return SurfaceEvaluator.from_file(arg, **kw)
 
 
