@@ -12,7 +12,10 @@ caller is typed), so each line names the depth it was compiled at (0: called fro
 lowered again as a gufunc) costs on its own; the engine never runs that way (serial builds ran
 0.59-0.72 x as fast on one thread: docs/performance.md).
 
-    .venv/bin/python benchmarks/bench_compile.py [--serial] [--top 15] [--json OUT]
+    .venv/bin/python benchmarks/bench_compile.py [--serial] [--opt 0-3] [--top 15] [--json OUT]
+
+``--opt`` sets Numba's LLVM optimisation level (NUMBA_OPT, default 3) in the child, to show how
+much of a compile is LLVM's optimisation and how much Numba's own typing and lowering.
 
 Each mode runs in a subprocess of its own, so the cache and Numba's state start cold.
 """
@@ -68,11 +71,13 @@ def _child(serial: bool) -> dict:
             "top_level_cpu_s": sum(c["cpu_s"] for c in compiles if c["depth"] == 0)}
 
 
-def run(serial: bool) -> dict:
+def run(serial: bool, opt: int | None = None) -> dict:
     """One mode in a subprocess with an empty NUMBA_CACHE_DIR; its JSON report."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1",
                    PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+        if opt is not None:
+            env["NUMBA_OPT"] = str(opt)
         out = subprocess.run([sys.executable, __file__, "--child"] + (["--serial"] if serial else []),
                              env=env, cwd=ROOT, capture_output=True, text=True, check=False)
         if out.returncode != 0:
@@ -93,6 +98,7 @@ def table(report: dict, top: int) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--serial", action="store_true", help="also compile the parallel kernels without parallel=True")
+    ap.add_argument("--opt", type=int, choices=range(4), help="Numba's optimisation level NUMBA_OPT in the child")
     ap.add_argument("--top", type=int, default=15, help="kernels listed per mode")
     ap.add_argument("--json", help="write both modes' reports here")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
@@ -102,9 +108,11 @@ def main(argv=None) -> int:
         return 0
     print("command: " + " ".join([Path(sys.executable).name, *sys.argv]))
     print("machine: " + describe())
-    reports = {"parallel": run(False)}
+    import numba
+    print(f"NUMBA_OPT: {args.opt if args.opt is not None else int(numba.config.OPT)}")
+    reports = {"parallel": run(False, args.opt)}
     if args.serial:
-        reports["serial"] = run(True)
+        reports["serial"] = run(True, args.opt)
     for mode, rep in reports.items():
         print(f"\n{mode} kernels (as the engine runs them)" if mode == "parallel" else
               "\nserial: the same kernels without parallel=True (not how the engine runs)")
