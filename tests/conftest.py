@@ -44,6 +44,7 @@ SLOW_TESTS = {
 # (pytest_configure); one that is missing here still waits for the kernels where it needs them.
 KERNEL_TESTS = (
     "tests/test_adaptive_campaign.py", "tests/test_angle.py", "tests/test_angle_series.py",
+    "tests/test_bench_angle_estimator.py",
     "tests/test_bench_engine.py", "tests/test_calibrate.py", "tests/test_campaign.py",
     "tests/test_chung_ooi.py", "tests/test_cli_angle.py", "tests/test_cli_lab.py",
     "tests/test_cli_measure.py", "tests/test_cli_simulate.py", "tests/test_contact_",
