@@ -117,9 +117,10 @@ def main(argv=None) -> int:
     table = pd.DataFrame(table)
     print(t9.markdown(table.astype(object).where(table.notna(), "-")))
     if args.json:
-        args.json.write_text(json.dumps({"command": sys.argv, "machine": describe(), "own_estimator_max_diff_deg": worst,
-                                         "runs": per_run.to_dict(orient="records"),
-                                         "comparison": table.to_dict(orient="records")}, indent=1))
+        from seedcal.jsonio import dumps     # strict: a missing value is null, never NaN
+        args.json.write_text(dumps({"command": sys.argv, "machine": describe(), "own_estimator_max_diff_deg": worst,
+                                    "runs": per_run.to_dict(orient="records"),
+                                    "comparison": table.to_dict(orient="records")}, indent=1))
     return 0
 
 
