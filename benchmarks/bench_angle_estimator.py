@@ -8,10 +8,10 @@ occupancy grid; `angle.central_fraction`: how much of the chord the line is fitt
 compares each against Table 9 as `bench_table9.py` does (RMSE, bias, the quadratic's F effect
 over Equation 2's, reduced pred. R2), for the reported angle, the steady mean and the mean
 maximum before collapse. The run's own estimator is re-measured too: its angles must equal
-the run's result.json (the first line says by how much they differ), or the dumps are not the
-run's frames.
+the run's result.json (the output says by how much; more than 1e-6 deg stops it), or the dumps
+are not the run's frames.
 
-    T=$(python benchmarks/bench_angle_estimator.py --dump-times \
+    T=$(python benchmarks/bench_angle_estimator.py --dump-times \\
         benchmarks/results/table9/smoke_solid30_capped_safety1/run-00001/angle_series.csv)
     python benchmarks/bench_table9.py --preset smoke --reading solid30 --set "output.dump_times_s=$T" \\
         --dir runs/t9_smoke_dumps
@@ -94,11 +94,17 @@ def main(argv=None) -> int:
     per_run, worst = [], 0.0
     for run in sorted(runs["run"]):
         result, rows = remeasure(args.campaign / "runs" / f"run-{run:05d}")
-        own = next(r for r in rows if r["method"] == result["params"]["config"]["angle"]["method"]
-                   and r["central_fraction"] == result["params"]["config"]["angle"]["central_fraction"])
-        worst = max(worst, abs(own["angle_deg"] - result["angle_deg"]), abs(own["angle_mean_deg"] - result["angle_mean_deg"]))
+        angle = result["params"]["config"]["angle"]
+        own = [r for r in rows if (r["method"], r["central_fraction"]) == (angle["method"], angle["central_fraction"])]
+        if not own:
+            raise SystemExit(f"bench_angle_estimator: run {run}'s own estimator ({angle['method']}, "
+                             f"{angle['central_fraction']}) is not among those compared")
+        worst = max(worst, abs(own[0]["angle_deg"] - result["angle_deg"]),
+                    abs(own[0]["angle_mean_deg"] - result["angle_mean_deg"]))
         per_run += [{"run": run, **r} for r in rows]
     print(f"the run's own estimator from the dumps against its result.json: largest difference {worst:.2g} deg")
+    if worst > 1e-6:
+        raise SystemExit("bench_angle_estimator: the dumps do not give back the runs' own angles")
     per_run = pd.DataFrame(per_run)
     base = runs.drop(columns=list(COLUMNS.keys() & set(runs.columns)))
     table = []
