@@ -44,8 +44,7 @@ COLUMNS = {"angle_deg": "reported angle", "angle_mean_deg": "steady mean",
 
 def _drum(result: dict):
     from dem_core.presets import SimulationConfig
-    cfg = result["params"]["config"]
-    values = {f"{sec}.{k}": v for sec, body in cfg.items() if isinstance(body, dict) for k, v in body.items()}
+    values = t9.dotted_config(result)
     return SimulationConfig(preset=None, values=values).drum(), values
 
 

@@ -188,6 +188,12 @@ def markdown(frame: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def dotted_config(result: dict) -> dict:
+    """A run's result.json configuration as `seedcal simulate`'s dotted keys (drum.rpm, ...)."""
+    cfg = result["params"]["config"]
+    return {f"{sec}.{k}": v for sec, body in cfg.items() if isinstance(body, dict) for k, v in body.items()}
+
+
 def committed_runs(root: Path) -> pd.DataFrame:
     """Every committed run under `root`/<set-up>/run-N/ (result.json, angle_series.csv), one row
     each, with Table 9's angle beside it (run 5 as Table 10 needs it, and as printed)."""
@@ -199,7 +205,7 @@ def committed_runs(root: Path) -> pd.DataFrame:
             r = json.load(fh)
         cfg = r["params"]["config"]
         run = int(f.parent.name.split("-")[1])
-        flat = {f"{sec}.{k}": v for sec, body in cfg.items() if isinstance(body, dict) for k, v in body.items()}
+        flat = dotted_config(r)
         pairs = cfg.get("pairs", {})
         e, ff, g = (pairs.get(keys[s].split(".")[1], {}).get(keys[s].split(".")[2]) for s in SYMBOLS)
         frames = pd.read_csv(f.parent / "angle_series.csv", comment="#")
